@@ -1,0 +1,1 @@
+"""Baseline reconstruction methods: Neural Splines, screened Poisson, OccNet, Conv-OccNet."""

@@ -1,0 +1,1 @@
+"""Benchmarks: metric suite, experiments, results store, reports and the ``nkf-bench`` CLI."""

@@ -1,0 +1,175 @@
+"""Solid-modelling primitives on top of manifold3d.
+
+Every shape generator builds its object from these parts and joins them with
+:func:`union`, so every mesh the data stage writes is watertight and manifold by
+construction.  Lengths are in arbitrary units; :func:`normalise` maps the result
+into the unit frame afterwards.  Convention: +y is up, objects face +z.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import manifold3d as m3
+import numpy as np
+import trimesh
+
+Vec3 = Sequence[float]
+
+
+class CSGError(RuntimeError):
+    """A boolean operation produced an empty or invalid solid."""
+
+
+def box(size: Vec3, center: Vec3 = (0.0, 0.0, 0.0)) -> m3.Manifold:
+    """Axis-aligned box with side lengths ``size`` centred at ``center``."""
+    return m3.Manifold.cube(tuple(float(s) for s in size), True).translate(tuple(center))
+
+
+def sphere(center: Vec3, radius: float, segments: int = 24) -> m3.Manifold:
+    """Sphere of ``radius`` at ``center``."""
+    return m3.Manifold.sphere(float(radius), segments).translate(tuple(center))
+
+
+def ellipsoid(center: Vec3, radii: Vec3, segments: int = 24) -> m3.Manifold:
+    """Axis-aligned ellipsoid with semi-axes ``radii``."""
+    return m3.Manifold.sphere(1.0, segments).scale(tuple(radii)).translate(tuple(center))
+
+
+def _frame_from_axis(axis: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation whose third column is the unit vector ``axis``."""
+    z = axis / np.linalg.norm(axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return np.stack([x, y, z], axis=1)
+
+
+def rod(a: Vec3, b: Vec3, radius: float, radius_b: float | None = None, segments: int = 16) -> m3.Manifold:
+    """Cylinder (or truncated cone) from point ``a`` to point ``b``.
+
+    ``radius`` is the radius at ``a``; ``radius_b`` (default: the same) at ``b``.
+    """
+    a_ = np.asarray(a, dtype=float)
+    b_ = np.asarray(b, dtype=float)
+    length = float(np.linalg.norm(b_ - a_))
+    if length <= 0:
+        raise CSGError("rod endpoints coincide")
+    r_b = radius if radius_b is None else radius_b
+    cyl = m3.Manifold.cylinder(length, float(radius), float(r_b), segments, False)
+    rot = _frame_from_axis(b_ - a_)
+    return cyl.transform(np.concatenate([rot, a_[:, None]], axis=1))
+
+
+def capsule(a: Vec3, b: Vec3, radius: float, segments: int = 16) -> m3.Manifold:
+    """Rod with hemispherical caps: the convex hull of two spheres."""
+    return m3.Manifold.batch_hull([sphere(a, radius, segments), sphere(b, radius, segments)])
+
+
+def hull(parts: Sequence[m3.Manifold]) -> m3.Manifold:
+    """Convex hull of several solids (useful for fuselages, hulls, car bodies)."""
+    return m3.Manifold.batch_hull(list(parts))
+
+
+def hull_points(points: np.ndarray) -> m3.Manifold:
+    """Convex hull of ``points`` : (n, 3) float."""
+    return m3.Manifold.hull_points(np.asarray(points, dtype=np.float64))
+
+
+def _ccw(polygon: np.ndarray) -> np.ndarray:
+    """Return ``polygon`` : (n, 2) in counter-clockwise order (manifold3d drops clockwise ones)."""
+    x, y = polygon[:, 0], polygon[:, 1]
+    signed_area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
+    return polygon if signed_area > 0 else polygon[::-1]
+
+
+def extrude_xy(polygon: np.ndarray, depth: float, z0: float = 0.0) -> m3.Manifold:
+    """Extrude a simple polygon ``polygon`` : (n, 2) in the xy-plane along +z from ``z0``."""
+    section = m3.CrossSection([_ccw(np.asarray(polygon, dtype=np.float64))])
+    if section.is_empty():
+        raise CSGError("extrusion profile is empty")
+    return section.extrude(float(depth)).translate((0.0, 0.0, float(z0)))
+
+
+def extrude_side(polygon: np.ndarray, width: float) -> m3.Manifold:
+    """Extrude a profile drawn in the side view (z, y) symmetrically along x.
+
+    ``polygon`` : (n, 2) with columns (z, y).  Handy for chair sides, sofas,
+    rifle stocks and boat hulls whose silhouette is seen from the side.
+    """
+    solid = extrude_xy(polygon, width, -width / 2.0)  # profile in (x=z, y=y), depth along z=x
+    # map (x, y, z) -> (z, y, x): profile x becomes world z, extrusion becomes world x
+    perm = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
+    return _fix_orientation(solid.transform(perm))
+
+
+def _fix_orientation(solid: m3.Manifold) -> m3.Manifold:
+    # a reflecting transform would flip the solid inside-out; manifold3d keeps
+    # orientation consistent itself, but guard against an empty result anyway
+    if solid.is_empty():
+        raise CSGError("transformed solid is empty")
+    return solid
+
+
+def revolve_y(profile: np.ndarray, segments: int = 32) -> m3.Manifold:
+    """Solid of revolution about the +y axis.
+
+    ``profile`` : (n, 2) with columns (r, y), r >= 0: the half-silhouette.
+    """
+    section = m3.CrossSection([_ccw(np.asarray(profile, dtype=np.float64))])
+    if section.is_empty():
+        raise CSGError("revolution profile is empty")
+    solid = section.revolve(segments)  # revolves about section y, which becomes z
+    to_y_up = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0]])
+    return solid.transform(to_y_up)
+
+
+def rotate_y(solid: m3.Manifold, degrees: float) -> m3.Manifold:
+    """Rotate about the vertical axis (yaw)."""
+    return solid.rotate((0.0, float(degrees), 0.0))
+
+
+def union(parts: Sequence[m3.Manifold], single_body: bool = True) -> m3.Manifold:
+    """Boolean union of ``parts``; raises :class:`CSGError` on an empty or invalid result.
+
+    With ``single_body`` the parts must fuse into one connected solid: parts
+    that merely touch face to face stay separate bodies in manifold3d, so
+    generators overlap their parts slightly.
+    """
+    if not parts:
+        raise CSGError("union of no parts")
+    result = m3.Manifold.batch_boolean(list(parts), m3.OpType.Add)
+    if result.status() != m3.Error.NoError or result.num_tri() == 0:
+        raise CSGError(f"union failed: status {result.status()}, {result.num_tri()} triangles")
+    if single_body:
+        bodies = len(result.decompose())
+        if bodies != 1:
+            raise CSGError(f"union has {bodies} separate bodies; overlap the parts")
+    return result
+
+
+def difference(solid: m3.Manifold, cutters: Sequence[m3.Manifold]) -> m3.Manifold:
+    """``solid`` minus every cutter."""
+    result = m3.Manifold.batch_boolean([solid, *cutters], m3.OpType.Subtract)
+    if result.status() != m3.Error.NoError or result.num_tri() == 0:
+        raise CSGError("difference removed the whole solid")
+    return result
+
+
+def normalise(solid: m3.Manifold) -> m3.Manifold:
+    """Centre the bounding box at the origin and scale its longest side to 1 (the unit frame)."""
+    lo = np.array(solid.bounding_box()[:3])
+    hi = np.array(solid.bounding_box()[3:])
+    extent = float(np.max(hi - lo))
+    if not np.isfinite(extent) or extent <= 0:
+        raise CSGError("solid has no extent")
+    return solid.translate(tuple(-(lo + hi) / 2.0)).scale(1.0 / extent)
+
+
+def to_trimesh(solid: m3.Manifold) -> trimesh.Trimesh:
+    """Convert to a float64 trimesh (vertices (v, 3), faces (f, 3) int64) without reprocessing."""
+    mesh = solid.to_mesh()
+    vertices = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+    faces = np.asarray(mesh.tri_verts, dtype=np.int64)
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)

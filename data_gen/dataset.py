@@ -1,0 +1,305 @@
+"""Build a dataset on disk: the job list, presets, parallel resumable building, manifest.
+
+Layout (ConvONet-compatible)::
+
+    OUT/dataset.json                  settings that determine every shape
+    OUT/manifest.json                 version, settings, counts, skipped files
+    OUT/<category>/{train,val,test}.lst
+    OUT/<category>/<split>_<index>/   one shape (see data_gen.shapefiles)
+
+A procedural shape is a pure function of (category, split, index, seed), so
+counts can grow without changing existing shapes, and a rerun skips every
+shape directory that is already complete.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import time
+import zlib
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from data_gen import GENERATOR_VERSION, csg
+from data_gen.categories.registry import SHAPENET_CATEGORIES
+from data_gen.files import atomic_dir, dumps_json, remove_stale_temporaries, write_text_atomic
+from data_gen.shapefiles import SampleConfig, is_complete, write_shape_files
+
+SPLITS = ("train", "val", "test")
+WALL_MODES = ("random", "all", "none")
+ROOM_CATEGORY = "room"
+
+
+class DatasetError(RuntimeError):
+    """A dataset cannot be built as asked; the message says why and what to do."""
+
+
+@dataclass(frozen=True)
+class SplitCounts:
+    """Shapes per split (per category for objects; in total for rooms)."""
+
+    train: int = 0
+    val: int = 0
+    test: int = 0
+
+    def items(self) -> list[tuple[str, int]]:
+        return [("train", self.train), ("val", self.val), ("test", self.test)]
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """Everything that decides what a dataset holds.
+
+    categories:  procedural categories to build (empty for none).
+    objects:     shapes per split for each procedural category.
+    rooms:       synthetic rooms per split.
+    walls:       'random' (each wall with probability 0.5), 'all' or 'none'.
+    samples:     sample counts stored per shape.
+    seed:        dataset seed; every shape derives its own stream from it.
+    meshes:      folder of local mesh files to ingest, or None.
+    local_split: split that ingested local meshes go to.
+    repair_resolution: grid resolution of the winding-number repair of local meshes.
+    """
+
+    categories: tuple[str, ...] = ()
+    objects: SplitCounts = SplitCounts()
+    rooms: SplitCounts = SplitCounts()
+    walls: str = "random"
+    samples: SampleConfig = SampleConfig()
+    seed: int = 0
+    meshes: str | None = None
+    local_split: str = "test"
+    repair_resolution: int = 128
+
+    def identity(self) -> dict[str, Any]:
+        """The settings that determine each shape's bytes (counts and folders excluded)."""
+        return {"generator_version": GENERATOR_VERSION, "seed": self.seed, "walls": self.walls,
+                "samples": asdict(self.samples), "repair_resolution": self.repair_resolution}
+
+
+PRESETS: dict[str, DatasetConfig] = {
+    "smoke": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(2, 1, 2), rooms=SplitCounts(2, 1, 2)),
+    "quick": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(48, 4, 10), rooms=SplitCounts(48, 4, 10)),
+    "full": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(2000, 250, 500), rooms=SplitCounts(3750, 250, 1000)),
+}
+
+
+@dataclass(frozen=True)
+class Job:
+    """One shape to build. kind: 'object' | 'room' | 'local'."""
+
+    kind: str
+    category: str
+    split: str
+    index: int = 0
+    source: str = ""
+
+    @property
+    def shape_id(self) -> str:
+        if self.kind == "local":
+            stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in Path(self.source).stem)
+            return f"{stem}_{hashlib.sha1(self.source.encode()).hexdigest()[:6]}"
+        return f"{self.split}_{self.index:05d}"
+
+    def directory(self, out: Path) -> Path:
+        return out / self.category / self.shape_id
+
+
+@dataclass(frozen=True)
+class JobResult:
+    """status: 'built' | 'exists' | 'skipped' (unusable local file) | 'failed' (a bug)."""
+
+    job: Job
+    status: str
+    message: str = ""
+    seconds: float = 0.0
+
+
+@dataclass
+class BuildSummary:
+    """What a build did; ``failures`` and ``skipped`` hold one-line reasons."""
+
+    out: Path
+    built: int = 0
+    existing: int = 0
+    skipped: list[str] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def shape_seed(seed: int, category: str, split: str, index: int) -> np.random.SeedSequence:
+    """The seed sequence of one shape: stable across runs, processes and Python versions."""
+    return np.random.SeedSequence([seed, zlib.crc32(category.encode()), SPLITS.index(split), index])
+
+
+def plan_jobs(config: DatasetConfig) -> list[Job]:
+    """The deterministic list of shapes ``config`` asks for."""
+    jobs = [Job("object", category, split, i)
+            for category in config.categories for split, n in config.objects.items() for i in range(n)]
+    jobs += [Job("room", ROOM_CATEGORY, split, i) for split, n in config.rooms.items() for i in range(n)]
+    if config.meshes is not None:
+        from data_gen.ingest import find_mesh_files
+
+        root = Path(config.meshes)
+        for path in find_mesh_files(root):
+            rel = path.relative_to(root)
+            category = rel.parts[0] if len(rel.parts) > 1 else "local"
+            jobs.append(Job("local", category, config.local_split, source=str(path.resolve())))
+    return jobs
+
+
+def _build_one(args: tuple[Job, DatasetConfig, str]) -> JobResult:
+    """Build one shape into its directory (run in a worker process)."""
+    job, config, out = args
+    target = job.directory(Path(out))
+    if is_complete(target):
+        return JobResult(job, "exists")
+    start = time.perf_counter()
+    try:
+        base_meta = {"category": job.category, "split": job.split, "shape_id": job.shape_id,
+                     "generator_version": GENERATOR_VERSION, "dataset_seed": config.seed}
+        face_weight = None
+        if job.kind == "local":
+            from data_gen.ingest import IngestError, ingest
+
+            try:
+                result = ingest(Path(job.source), config.repair_resolution)
+            except IngestError as exc:
+                return JobResult(job, "skipped", str(exc))
+            mesh = result.mesh
+            digest = hashlib.sha256(Path(job.source).read_bytes()).hexdigest()
+            meta = {**base_meta, "generator": "local", "source_file": job.source, "source_sha256": digest,
+                    "repairs": list(result.repairs), "diagnosis": result.diagnosis,
+                    "normalisation": {"center": list(result.normalisation.center),
+                                      "scale": result.normalisation.scale}}
+            sample_seq = np.random.SeedSequence([config.seed, zlib.crc32(digest.encode())])
+        else:
+            geometry_seq, sample_seq = shape_seed(config.seed, job.category, job.split, job.index).spawn(2)
+            geometry_rng = np.random.default_rng(geometry_seq)
+            if job.kind == "room":
+                from data_gen.rooms import generate_room, surface_weights
+
+                walls = {"random": None, "all": True, "none": False}[config.walls]
+                room = generate_room(geometry_rng, walls)
+                mesh, face_weight = room.mesh, surface_weights(room)
+                meta = {**base_meta, "generator": "room", "index": job.index, "params": room.params,
+                        "repairs": []}
+            else:
+                from data_gen.categories import GENERATORS
+
+                shape = GENERATORS[job.category](geometry_rng)
+                mesh = csg.to_trimesh(csg.normalise(shape.solid))
+                meta = {**base_meta, "generator": f"procedural.{job.category}", "index": job.index,
+                        "params": shape.params, "repairs": []}
+        with atomic_dir(target) as tmp:
+            write_shape_files(tmp, mesh, meta, config.samples, np.random.default_rng(sample_seq), face_weight)
+    except Exception as exc:  # one bad shape must not stop the run; it is reported
+        return JobResult(job, "failed", f"{job.category}/{job.shape_id}: {type(exc).__name__}: {exc}")
+    return JobResult(job, "built", seconds=time.perf_counter() - start)
+
+
+def _check_writable(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise DatasetError(f"{out}: output folder is not writable ({exc.strerror})") from None
+
+
+def _check_identity(out: Path, config: DatasetConfig) -> None:
+    settings = out / "dataset.json"
+    if settings.exists():
+        try:
+            existing = json.loads(settings.read_text())
+        except json.JSONDecodeError:
+            raise DatasetError(f"{settings}: corrupt settings file; remove it or use a new --out") from None
+        if existing != config.identity():
+            changed = sorted(k for k in config.identity() if existing.get(k) != config.identity()[k])
+            raise DatasetError(f"{out}: holds a dataset built with other settings ({', '.join(changed)}); "
+                               "use a new --out folder")
+    else:
+        write_text_atomic(settings, dumps_json(config.identity()))
+
+
+def write_index(out: Path, config: DatasetConfig, summary: BuildSummary) -> dict[str, Any]:
+    """Rewrite every ``<category>/<split>.lst`` and ``manifest.json`` from what is on disk."""
+    counts: dict[str, dict[str, int]] = {}
+    for category_dir in sorted(p for p in out.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        members: dict[str, list[str]] = {s: [] for s in SPLITS}
+        for shape_dir in sorted(category_dir.iterdir()):
+            if shape_dir.is_dir() and is_complete(shape_dir):
+                split = json.loads((shape_dir / "meta.json").read_text())["split"]
+                members[split].append(shape_dir.name)
+        if not any(members.values()):
+            continue
+        for split, names in members.items():
+            write_text_atomic(category_dir / f"{split}.lst", "".join(n + "\n" for n in names))
+        counts[category_dir.name] = {s: len(n) for s, n in members.items()}
+    manifest = {
+        **config.identity(),
+        "categories": counts,
+        "total_shapes": sum(sum(c.values()) for c in counts.values()),
+        "last_build": {"categories": list(config.categories), "objects": asdict(config.objects),
+                       "rooms": asdict(config.rooms), "meshes": config.meshes, "local_split": config.local_split},
+        "skipped": summary.skipped,
+        "failures": summary.failures,
+        "note": "procedural and local data; not ShapeNet or ScanNet",
+    }
+    write_text_atomic(out / "manifest.json", dumps_json(manifest))
+    return manifest
+
+
+def build_dataset(out: Path, config: DatasetConfig, workers: int = 2,
+                  progress: Callable[[Iterable, int], Iterable] | None = None) -> BuildSummary:
+    """Build (or finish building) ``config`` into ``out``; returns what happened.
+
+    progress: optional wrapper around the result iterator (e.g. a tqdm factory taking (iterable, total)).
+    """
+    out = Path(out)
+    _check_writable(out)
+    _check_identity(out, config)
+    for category_dir in [out, *[p for p in out.iterdir() if p.is_dir()]]:
+        remove_stale_temporaries(category_dir)
+    jobs = plan_jobs(config)
+    summary = BuildSummary(out)
+    start = time.perf_counter()
+    args = [(job, config, str(out)) for job in jobs]
+    if workers > 1 and len(jobs) > 1:
+        # libigl and numpy threads would oversubscribe the cores: one thread per worker
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+        pool = mp.get_context("fork").Pool(workers)
+        results: Iterable[JobResult] = pool.imap_unordered(_build_one, args, chunksize=1)
+    else:
+        pool = None
+        results = map(_build_one, args)
+    try:
+        for result in (progress(results, len(jobs)) if progress else results):
+            if result.status == "built":
+                summary.built += 1
+            elif result.status == "exists":
+                summary.existing += 1
+            elif result.status == "skipped":
+                summary.skipped.append(result.message)
+            else:
+                summary.failures.append(result.message)
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+    summary.seconds = time.perf_counter() - start
+    write_index(out, config, summary)
+    return summary
+
+
+def with_overrides(base: DatasetConfig, **changes: Any) -> DatasetConfig:
+    """``base`` with the non-None entries of ``changes`` replaced."""
+    return replace(base, **{k: v for k, v in changes.items() if v is not None})

@@ -1,0 +1,89 @@
+"""Input point clouds: a pure, seeded function of a shape's stored surface samples.
+
+Inputs are never stored as ground truth: the same (shape, n_points, noise,
+partial, seed) always gives the same cloud, so every method sees the same input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class InputSpec:
+    """How to derive an input cloud from a shape's surface samples.
+
+    n_points: number of points to return (any positive count).
+    noise:    standard deviation of Gaussian noise added to each coordinate (unit frame).
+    partial:  keep only a cap of the surface cut along one principal axis (paper §4.2).
+    partial_fraction: (min, max) share of the surface the cap covers; at most 0.5.
+    seed:     seed of the derivation; combined with the shape's own id by the caller.
+    """
+
+    n_points: int = 1000
+    noise: float = 0.0
+    partial: bool = False
+    partial_fraction: tuple[float, float] = (0.3, 0.5)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.n_points <= 0:
+            raise ValueError(f"n_points must be positive, got {self.n_points}")
+        if not (self.noise >= 0 and np.isfinite(self.noise)):
+            raise ValueError(f"noise must be a finite non-negative std, got {self.noise}")
+        lo, hi = self.partial_fraction
+        if not 0 < lo <= hi <= 0.5:
+            raise ValueError(f"partial_fraction must satisfy 0 < min <= max <= 0.5, got {self.partial_fraction}")
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """points: (n, 3) float64; normals: (n, 3) float64 unit vectors (noise-free directions)."""
+
+    points: np.ndarray
+    normals: np.ndarray
+
+
+def principal_axes(points: np.ndarray) -> np.ndarray:
+    """(3, 3) rows = principal axes of ``points`` : (n, 3), largest variance first."""
+    centred = points - points.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred[:: max(1, len(points) // 20000)], full_matrices=False)
+    return vt
+
+
+def partial_mask(points: np.ndarray, rng: np.random.Generator,
+                 fraction: tuple[float, float] = (0.3, 0.5)) -> np.ndarray:
+    """(n,) bool: the points of a cap cut by a plane normal to a random principal axis.
+
+    The cap holds a share of ``points`` drawn uniformly from ``fraction``; since
+    surface samples are area-uniform, that share is the share of surface covered.
+    """
+    axis = principal_axes(points)[rng.integers(0, 3)]
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    share = rng.uniform(*fraction)
+    projection = sign * (points @ axis)
+    return projection >= np.quantile(projection, 1.0 - share)
+
+
+def make_input(points: np.ndarray, normals: np.ndarray, spec: InputSpec,
+               rng: np.random.Generator) -> PointCloud:
+    """Draw an input cloud from surface samples ``points``, ``normals`` : (m, 3).
+
+    Points are drawn without replacement when the (possibly partial) pool is
+    large enough, then perturbed by Gaussian noise of std ``spec.noise``.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    normals = np.asarray(normals, dtype=np.float64)
+    if len(points) == 0:
+        raise ValueError("shape has no surface samples")
+    pool = np.flatnonzero(partial_mask(points, rng, spec.partial_fraction)) if spec.partial else np.arange(len(points))
+    replace = spec.n_points > len(pool)
+    chosen = pool[rng.choice(len(pool), size=spec.n_points, replace=replace)]
+    out_points = points[chosen]
+    if spec.noise > 0:
+        out_points = out_points + rng.normal(scale=spec.noise, size=out_points.shape)
+    out_normals = normals[chosen]
+    out_normals = out_normals / np.linalg.norm(out_normals, axis=1, keepdims=True)
+    return PointCloud(out_points, out_normals)

@@ -1,0 +1,1 @@
+"""Neural Kernel Fields: learned data-dependent kernels fitted by kernel ridge regression."""
