@@ -2,7 +2,9 @@
 
 Every shape generator builds its object from these parts and joins them with
 :func:`union`, so every mesh the data stage writes is watertight and manifold by
-construction.  Lengths are in arbitrary units; :func:`normalise` maps the result
+construction.  Each boolean call makes manifold3d evaluate everything built so
+far and costs about a millisecond per part: cut detail out of a body rather than
+adding many small parts, and join once at the end.  Lengths are in arbitrary units; :func:`normalise` maps the result
 into the unit frame afterwards.  Convention: +y is up, objects face +z.
 """
 
@@ -100,16 +102,89 @@ def extrude_side(polygon: np.ndarray, width: float) -> m3.Manifold:
     """
     solid = extrude_xy(polygon, width, -width / 2.0)  # profile in (x=z, y=y), depth along z=x
     # map (x, y, z) -> (z, y, x): profile x becomes world z, extrusion becomes world x
+    # the permutation is a reflection; manifold3d re-orients the triangles itself
     perm = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]])
-    return _fix_orientation(solid.transform(perm))
+    return solid.transform(perm)
 
 
-def _fix_orientation(solid: m3.Manifold) -> m3.Manifold:
-    # a reflecting transform would flip the solid inside-out; manifold3d keeps
-    # orientation consistent itself, but guard against an empty result anyway
-    if solid.is_empty():
-        raise CSGError("transformed solid is empty")
+def _solid_from_triangles(vertices: np.ndarray, triangles: np.ndarray, what: str) -> m3.Manifold:
+    solid = m3.Manifold(m3.Mesh(vert_properties=np.ascontiguousarray(vertices, dtype=np.float32),
+                                tri_verts=np.ascontiguousarray(triangles, dtype=np.uint32)))
+    if solid.status() != m3.Error.NoError or solid.volume() <= 0:
+        raise CSGError(f"{what} failed: {solid.status()}")
     return solid
+
+
+def loft(rings: Sequence[np.ndarray], start_tip: Vec3 | None = None, end_tip: Vec3 | None = None) -> m3.Manifold:
+    """Closed solid through cross-section rings stacked along +z (fuselages, hulls).
+
+    rings: (n, 3) arrays of equal n, ordered by increasing z, each running
+    counter-clockwise seen from +z.  The ends are closed by a fan to
+    ``start_tip`` / ``end_tip`` (default: the ring's centroid, a flat cap).
+    """
+    rings = [np.asarray(r, dtype=np.float64) for r in rings]
+    n, k = len(rings[0]), len(rings)
+    start = rings[0].mean(axis=0) if start_tip is None else np.asarray(start_tip, float)
+    end = rings[-1].mean(axis=0) if end_tip is None else np.asarray(end_tip, float)
+    verts = np.concatenate(rings + [start[None], end[None]])
+    idx = np.arange(n)
+    nxt = (idx + 1) % n
+    tris = []
+    for i in range(k - 1):
+        a, b = i * n + idx, i * n + nxt
+        c, d = (i + 1) * n + nxt, (i + 1) * n + idx
+        tris += [np.stack([a, b, c], 1), np.stack([a, c, d], 1)]
+    last = (k - 1) * n
+    tris.append(np.stack([np.full(n, k * n), nxt, idx], 1))
+    tris.append(np.stack([np.full(n, k * n + 1), last + idx, last + nxt], 1))
+    return _solid_from_triangles(verts, np.concatenate(tris), "loft")
+
+
+def transport_frames(tangents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Twist-free normals (u, v), each (n, 3), along unit ``tangents`` (n, 3) by parallel transport.
+
+    Plain floats in the loop: numpy calls on single 3-vectors are slow.
+    """
+    t0 = tangents[0]
+    helper = (1.0, 0.0, 0.0) if abs(t0[0]) < 0.9 else (0.0, 1.0, 0.0)
+    ux, uy, uz = (t0[1] * helper[2] - t0[2] * helper[1], t0[2] * helper[0] - t0[0] * helper[2],
+                  t0[0] * helper[1] - t0[1] * helper[0])
+    us, vs = [], []
+    for tx, ty, tz in tangents.tolist():
+        dot = ux * tx + uy * ty + uz * tz
+        ux, uy, uz = ux - dot * tx, uy - dot * ty, uz - dot * tz
+        norm = (ux * ux + uy * uy + uz * uz) ** 0.5
+        ux, uy, uz = ux / norm, uy / norm, uz / norm
+        us.append((ux, uy, uz))
+        vs.append((ty * uz - tz * uy, tz * ux - tx * uz, tx * uy - ty * ux))
+    return np.array(us), np.array(vs)
+
+
+def tube(points: np.ndarray, radius: float, segments: int = 8) -> m3.Manifold:
+    """A wire along ``points`` : (n, 3) as one swept tube with flat end caps (cords, arms).
+
+    One part is far cheaper to union than a chain of rods and balls.  Rings sit
+    on the planes bisecting each bend; consecutive points must be a fair
+    fraction of a radius apart and bend gently, or the tube folds.
+    """
+    p = np.asarray(points, float)
+    n, s = len(p), segments
+    d = np.diff(p, axis=0)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    tang = np.vstack([d[:1], d[:-1] + d[1:], d[-1:]])
+    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    u, v = transport_frames(tang)
+    ang = np.linspace(0.0, 2 * np.pi, s, endpoint=False)
+    rings = p[:, None, :] + radius * (np.cos(ang)[None, :, None] * u[:, None, :]
+                                      + np.sin(ang)[None, :, None] * v[:, None, :])
+    verts = np.vstack([rings.reshape(-1, 3), p[:1], p[-1:]])
+    i, k = np.meshgrid(np.arange(n - 1), np.arange(s), indexing="ij")
+    a, b = i * s + k, i * s + (k + 1) % s
+    side = np.concatenate([np.stack([a, b, b + s], -1).reshape(-1, 3), np.stack([a, b + s, a + s], -1).reshape(-1, 3)])
+    k = np.arange(s)
+    caps = [np.stack([np.full(s, n * s), (k + 1) % s, k], 1),
+            np.stack([np.full(s, n * s + 1), (n - 1) * s + k, (n - 1) * s + (k + 1) % s], 1)]
+    return _solid_from_triangles(verts, np.concatenate([side, *caps]), "tube")
 
 
 def revolve_y(profile: np.ndarray, segments: int = 32) -> m3.Manifold:
@@ -150,10 +225,20 @@ def union(parts: Sequence[m3.Manifold], single_body: bool = True) -> m3.Manifold
 
 
 def difference(solid: m3.Manifold, cutters: Sequence[m3.Manifold]) -> m3.Manifold:
-    """``solid`` minus every cutter."""
+    """``solid`` minus every cutter (let cutters overshoot the faces they open generously)."""
     result = m3.Manifold.batch_boolean([solid, *cutters], m3.OpType.Subtract)
-    if result.status() != m3.Error.NoError or result.num_tri() == 0:
+    if result.status() != m3.Error.NoError:
+        raise CSGError(f"difference failed: status {result.status()}")
+    if result.num_tri() == 0:
         raise CSGError("difference removed the whole solid")
+    return result
+
+
+def intersection(parts: Sequence[m3.Manifold]) -> m3.Manifold:
+    """Boolean intersection of ``parts``."""
+    result = m3.Manifold.batch_boolean(list(parts), m3.OpType.Intersect)
+    if result.status() != m3.Error.NoError or result.num_tri() == 0:
+        raise CSGError("intersection is empty")
     return result
 
 

@@ -1,9 +1,27 @@
-"""TEMPORARY development init (replaced by the strict one once all categories exist)."""
-import importlib
-from data_gen.categories.registry import GENERATORS, SHAPENET_CATEGORIES, Shape, register
-for _name in SHAPENET_CATEGORIES:
-    try:
-        importlib.import_module(f"data_gen.categories.{_name}")
-    except Exception:
-        pass
-CATEGORIES = tuple(sorted(GENERATORS))
+"""Procedural generators for the 13 ShapeNet-named categories.
+
+Importing this package registers every generator in :data:`GENERATORS`.
+"""
+
+from data_gen.categories import (  # noqa: F401  (imported for their @register side effect)
+    airplane,
+    bench,
+    cabinet,
+    car,
+    chair,
+    display,
+    lamp,
+    loudspeaker,
+    rifle,
+    sofa,
+    table,
+    telephone,
+    watercraft,
+)
+from data_gen.categories.registry import GENERATORS, SHAPENET_CATEGORIES, Generator, Shape, register
+
+if sorted(GENERATORS) != sorted(SHAPENET_CATEGORIES):
+    raise RuntimeError(f"generators registered: {sorted(GENERATORS)}; expected the 13 categories")
+CATEGORIES: tuple[str, ...] = SHAPENET_CATEGORIES
+
+__all__ = ["CATEGORIES", "GENERATORS", "Generator", "Shape", "register"]

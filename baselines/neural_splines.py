@@ -1,0 +1,102 @@
+"""Neural Splines (Williams et al. 2021): kernel ridge regression with the fixed Neural Spline kernel.
+
+Constraints: the input points X with target 0 and the points X +/- eps n along
+the normals with targets +/- eps (outside +, inside -), 3S in all; the field
+f(x) = sum_j alpha_j K(x, x_j) with (G + lambda I) alpha = y.  The same kernel
+(nkf.kernels) and solve (nkf.solve) serve NKF, where phi adds learned features.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from nkf.extraction import ExtractionConfig, extract_mesh
+from nkf.interface import Reconstruction, ReconstructionError, validate_cloud
+from nkf.kernels import neural_spline_kernel
+from nkf.solve import SolveError, ridge_solve
+
+
+@dataclass(frozen=True)
+class NeuralSplinesConfig:
+    """Neural Splines settings.
+
+    epsilon: offset of the +/- constraints along the normals (unit frame). 0.005 scored
+             a little better than 0.01 and 0.02 on validation shapes.
+    regularization: ridge lambda relative to the mean Gram diagonal; raise it for noisy input.
+    dtype: 'float64' (default; the solve is ill-conditioned at tiny lambda) or 'float32'.
+    eval_chunk: query points per kernel block during evaluation.
+    """
+
+    epsilon: float = 0.005
+    regularization: float = 1e-8
+    dtype: str = "float64"
+    eval_chunk: int = 8192
+
+
+def constraints(points: np.ndarray, normals: np.ndarray, epsilon: float,
+                include_surface: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The augmented points and targets.
+
+    points, normals: (n, 3).  Returns centres (3n, 3) ordered [X, X+, X-] (or
+    (2n, 3) [X+, X-] without the surface points, as NKF uses) and targets (3n,).
+    """
+    outside = points + epsilon * normals
+    inside = points - epsilon * normals
+    n = len(points)
+    if include_surface:
+        return (np.concatenate([points, outside, inside]),
+                np.concatenate([np.zeros(n), np.full(n, epsilon), np.full(n, -epsilon)]))
+    return np.concatenate([outside, inside]), np.concatenate([np.full(n, epsilon), np.full(n, -epsilon)])
+
+
+class KernelField:
+    """f(x) = sum_j alpha_j K(x, c_j) for fixed centres ``c`` (m, d) and coefficients ``alpha`` (m,)."""
+
+    def __init__(self, centres: torch.Tensor, alpha: torch.Tensor, chunk: int) -> None:
+        self.centres, self.alpha, self.chunk = centres, alpha, chunk
+
+    @torch.no_grad()
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        q = torch.as_tensor(np.asarray(points), dtype=self.centres.dtype)
+        out = torch.cat([neural_spline_kernel(q[i : i + self.chunk], self.centres) @ self.alpha
+                         for i in range(0, len(q), self.chunk)])
+        return out.numpy()
+
+
+class NeuralSplines:
+    """The ``ns`` method."""
+
+    name = "ns"
+
+    def __init__(self, config: NeuralSplinesConfig = NeuralSplinesConfig()) -> None:
+        self.config = config
+
+    def fit(self, points: np.ndarray, normals: np.ndarray) -> KernelField:
+        """Solve for the coefficients; returns the field."""
+        points, normals = validate_cloud(points, normals)
+        dtype = {"float64": torch.float64, "float32": torch.float32}[self.config.dtype]
+        centres_np, targets_np = constraints(points, normals, self.config.epsilon)
+        centres = torch.as_tensor(centres_np, dtype=dtype)
+        targets = torch.as_tensor(targets_np, dtype=dtype)
+        with torch.no_grad():
+            gram = neural_spline_kernel(centres, centres)
+            try:
+                alpha = ridge_solve(gram, targets, self.config.regularization)
+            except SolveError as exc:
+                raise ReconstructionError(f"neural splines: {exc}") from None
+        return KernelField(centres, alpha, self.config.eval_chunk)
+
+    def reconstruct(self, points: np.ndarray, normals: np.ndarray,
+                    extraction: ExtractionConfig = ExtractionConfig()) -> Reconstruction:
+        start = time.perf_counter()
+        field = self.fit(points, normals)
+        fitted = time.perf_counter()
+        result = extract_mesh(field, extraction)
+        return Reconstruction(result.mesh, field,
+                              {"fit": fitted - start, "evaluation": result.seconds_evaluation,
+                               "marching_cubes": result.seconds_marching_cubes},
+                              {"evaluations": result.evaluations, "centres": int(len(field.centres))})

@@ -1,0 +1,101 @@
+"""The Neural Spline kernel (paper appendix A, eq. 14-15), shared by NKF and Neural Splines.
+
+For inputs in homogeneous coordinates x~ = (x, 1), with a = |x~|, b = |z~| and
+u = <x~, z~>::
+
+    K(x, z) = a b / pi * (sin(theta) + 2 (pi - theta) cos(theta))
+
+Kahan's angle (eq. 15) needs only inner products, because
+|b x~ - a z~|^2 = 2ab(ab - u) and |b x~ + a z~|^2 = 2ab(ab + u)::
+
+    theta = 2 atan2(sqrt(ab - u), sqrt(ab + u))
+
+so one matrix product gives every entry, and the rest is per-entry arithmetic.
+That arithmetic, not the product, dominates the cost, so it runs in place on
+cache-sized row blocks.
+
+Gradients: dK/du and dK/da contain cot(theta) and 1/sin(theta), which are
+infinite at theta = 0 although their combination (the gradient with respect to
+x) stays bounded.  The forward pass is exact; the backward pass clamps sin(theta)
+from below, which only touches pairs of (numerically) coincident points.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+_BLOCK = 1024
+_SIN_MIN = 1e-6
+
+
+def homogeneous(x: torch.Tensor) -> torch.Tensor:
+    """(n, d) -> (n, d + 1): append a constant 1 coordinate."""
+    return torch.cat([x, torch.ones_like(x[:, :1])], dim=1)
+
+
+def _entries(u: torch.Tensor, ab: torch.Tensor) -> torch.Tensor:
+    """Kernel values from inner products ``u`` and norm products ``ab`` (same shape); in place on ``u``."""
+    gap = (ab - u).clamp_(min=0).sqrt_()          # sqrt(ab - u)
+    theta = (ab + u).clamp_(min=0).sqrt_()         # sqrt(ab + u)
+    theta = torch.atan2(gap, theta, out=theta).mul_(2.0)
+    cos_t = u.div_(ab)                             # u is consumed: cos(theta) = u / ab
+    cos_t.clamp_(-1.0, 1.0)
+    sin_t = torch.sin(theta)
+    # K = ab/pi * (sin + 2 (pi - theta) cos)
+    theta.neg_().add_(math.pi).mul_(cos_t).mul_(2.0).add_(sin_t)
+    return theta.mul_(ab).mul_(1.0 / math.pi)
+
+
+def _kernel_forward(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    a = x.norm(dim=1)
+    b = z.norm(dim=1)
+    out = torch.empty(x.shape[0], z.shape[0], dtype=x.dtype, device=x.device)
+    for i in range(0, x.shape[0], _BLOCK):
+        u = x[i : i + _BLOCK] @ z.T
+        ab = a[i : i + _BLOCK, None] * b[None, :]
+        out[i : i + _BLOCK] = _entries(u, ab)
+    return out
+
+
+class _NeuralSplineKernel(torch.autograd.Function):
+    """K(x~, z~) for homogeneous inputs, with a clamped analytic backward."""
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(x, z)
+        return _kernel_forward(x, z)
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        x, z = ctx.saved_tensors
+        a = x.norm(dim=1)
+        b = z.norm(dim=1)
+        u = x @ z.T
+        ab = a[:, None] * b[None, :]
+        cos_t = (u / ab).clamp(-1.0, 1.0)
+        theta = 2.0 * torch.atan2((ab - u).clamp(min=0).sqrt(), (ab + u).clamp(min=0).sqrt())
+        sin_t = torch.sin(theta).clamp(min=_SIN_MIN)
+        # pi K = ab sin + 2 (pi - theta) u, with cos = u / ab:
+        #   d(pi K)/du = 2 (pi - theta) + cot
+        #   d(pi K)/da = b (1 - 2 cos^2) / sin   (and symmetrically for b)
+        dk_du = (2.0 * (math.pi - theta) + cos_t / sin_t) / math.pi
+        dk_dab = (1.0 - 2.0 * cos_t**2) / sin_t / math.pi  # = dK/da / b = dK/db / a
+        gu = grad * dk_du
+        gab = grad * dk_dab
+        grad_x = grad_z = None
+        if ctx.needs_input_grad[0]:
+            grad_x = gu @ z + (gab @ b)[:, None] * x / a[:, None]
+        if ctx.needs_input_grad[1]:
+            grad_z = gu.T @ x + (gab.T @ a)[:, None] * z / b[:, None]
+        return grad_x, grad_z
+
+
+def neural_spline_kernel(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    """Neural Spline kernel matrix between ``x`` : (n, d) and ``z`` : (m, d); returns (n, m).
+
+    The inputs are points (d = 3) or points with features ([x : phi(x)], eq. 8);
+    the homogeneous coordinate is appended here.  Differentiable in both inputs.
+    """
+    return _NeuralSplineKernel.apply(homogeneous(x), homogeneous(z))
