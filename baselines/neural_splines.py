@@ -95,7 +95,7 @@ class NeuralSplines:
         start = time.perf_counter()
         field = self.fit(points, normals)
         fitted = time.perf_counter()
-        result = extract_mesh(field, extraction)
+        result = extract_mesh(field, extraction, hint_points=np.asarray(points))
         return Reconstruction(result.mesh, field,
                               {"fit": fitted - start, "evaluation": result.seconds_evaluation,
                                "marching_cubes": result.seconds_marching_cubes},

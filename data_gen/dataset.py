@@ -79,9 +79,9 @@ class DatasetConfig:
     repair_resolution: int = 128
 
     def identity(self) -> dict[str, Any]:
-        """The settings that determine each shape's bytes (counts and folders excluded)."""
-        return {"generator_version": GENERATOR_VERSION, "seed": self.seed, "walls": self.walls,
-                "samples": asdict(self.samples), "repair_resolution": self.repair_resolution}
+        """The settings that determine each shape's bytes (counts and folders excluded), as JSON values."""
+        return json.loads(json.dumps({"generator_version": GENERATOR_VERSION, "seed": self.seed, "walls": self.walls,
+                                      "samples": asdict(self.samples), "repair_resolution": self.repair_resolution}))
 
 
 PRESETS: dict[str, DatasetConfig] = {

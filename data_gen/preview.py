@@ -48,14 +48,15 @@ def write_preview(data: Path, out: Path, per_category: int = 6, categories: list
     rows = [c for c in (categories or available) if c in available]
     if not rows:
         raise FileNotFoundError(f"{data}: no categories with shapes (is this a dataset folder?)")
-    fig = plt.figure(figsize=(1.9 * per_category, 1.9 * len(rows)))
+    height = 1.9 * len(rows) + 0.5
+    fig = plt.figure(figsize=(1.9 * per_category, height))
     for r, category in enumerate(rows):
         for c, shape_dir in enumerate(_shape_dirs(data, category, per_category)):
             ax = fig.add_subplot(len(rows), per_category, r * per_category + c + 1, projection="3d")
             mesh = trimesh.load(shape_dir / "mesh.ply", force="mesh", process=False)
             _draw(ax, mesh, f"{category}/{shape_dir.name}")
-    fig.suptitle(f"{data.name}: procedural / local shapes (not ShapeNet)", fontsize=10)
-    fig.subplots_adjust(left=0, right=1, bottom=0, top=1 - 0.35 / len(rows), wspace=0, hspace=0.1)
+    fig.suptitle(f"{data.name}: procedural / local shapes (not ShapeNet)", fontsize=10, y=1 - 0.1 / height, va="top")
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=1 - 0.5 / height, wspace=0, hspace=0.15)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp.png")

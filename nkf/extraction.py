@@ -5,10 +5,12 @@ Convention: f < 0 inside, f > 0 outside, the surface is f = 0.
 ``resolution`` counts grid *cells* per axis (128 -> 129^3 samples).  The
 coarse-to-fine path (like ConvONet's MISE) evaluates a coarse lattice, then
 repeatedly halves the spacing only inside cells that may hold surface: a sign
-change at the corners, or a corner whose |f| is below ``band`` times the cell
-diagonal (this catches thin parts between corners).  Elsewhere values are
-filled in by trilinear upsampling, which cannot create a zero crossing, so
-marching cubes sees the same surface as with a dense evaluation.
+change at the corners, a cell at or next to one of the input points (the
+surface passes through them, so thin parts that fall between coarse samples are
+still found), or optionally a corner whose |f| is below ``band`` times the
+cell diagonal.  Elsewhere values are filled in by trilinear upsampling, which
+cannot create a zero crossing, so marching cubes sees the same surface as a
+dense evaluation.
 """
 
 from __future__ import annotations
@@ -33,15 +35,16 @@ class ExtractionConfig:
 
     resolution: grid cells per axis over the box (power-of-two multiple of ``coarse_stride``).
     coarse_to_fine: refine near the surface only (False: evaluate every grid point).
-    coarse_stride: spacing of the first lattice in fine cells (8 -> a 17^3 start at 128).
-    band: refine a cell when some corner has |f| < band * cell diagonal; 0 for sign changes only.
+    coarse_stride: spacing of the first lattice in fine cells (4 -> a 33^3 start at 128, as MISE).
+    band: also refine a cell when some corner has |f| < band * cell diagonal (0: off; for
+          fields whose |f| is close to the distance, 1 catches features thinner than a cell).
     chunk: points per field call, bounding memory at any resolution.
     """
 
     resolution: int = 128
     coarse_to_fine: bool = True
-    coarse_stride: int = 8
-    band: float = 1.0
+    coarse_stride: int = 4
+    band: float = 0.0
     chunk: int = 32_768
 
     def __post_init__(self) -> None:
@@ -112,7 +115,21 @@ def _active_cells(values: np.ndarray, threshold: float) -> np.ndarray:
     return sign_change | (np.abs(stack).min(axis=0) < threshold)
 
 
-def _coarse_to_fine(field: Field, config: ExtractionConfig) -> tuple[np.ndarray, int]:
+_NEIGHBOURS = np.stack(np.meshgrid(*([-1, 0, 1],) * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def _cells_near_points(points: np.ndarray, resolution: int, stride: int) -> np.ndarray:
+    """(m, 3) int indices of the stride-sized cells holding ``points`` : (n, 3) and their 26 neighbours.
+
+    The neighbours bridge the gaps between sparse input points.
+    """
+    cells = np.unique(np.floor((points + BOX_HALF) / (2 * BOX_HALF) * resolution / stride).astype(np.int64), axis=0)
+    cells = (cells[:, None, :] + _NEIGHBOURS[None]).reshape(-1, 3)
+    return np.unique(np.clip(cells, 0, resolution // stride - 1), axis=0)
+
+
+def _coarse_to_fine(field: Field, config: ExtractionConfig,
+                    hint_points: np.ndarray | None) -> tuple[np.ndarray, int]:
     res, stride = config.resolution, config.coarse_stride
     k = res // stride + 1
     idx = np.stack(np.meshgrid(*(np.arange(k),) * 3, indexing="ij"), axis=-1).reshape(-1, 3) * stride
@@ -121,6 +138,9 @@ def _coarse_to_fine(field: Field, config: ExtractionConfig) -> tuple[np.ndarray,
     cell = 2 * BOX_HALF / res
     while stride > 1:
         active = _active_cells(values, config.band * stride * cell * np.sqrt(3.0))
+        if hint_points is not None and len(hint_points):
+            hit = _cells_near_points(hint_points, res, stride)
+            active[hit[:, 0], hit[:, 1], hit[:, 2]] = True
         finer = _upsample(values)
         # the lattice points of the finer level that lie in (the closure of) an active cell
         need = np.zeros(finer.shape, dtype=bool)
@@ -139,10 +159,18 @@ def _coarse_to_fine(field: Field, config: ExtractionConfig) -> tuple[np.ndarray,
     return values, evaluations
 
 
-def extract_mesh(field: Field, config: ExtractionConfig = ExtractionConfig()) -> Extraction:
-    """Evaluate ``field`` on the grid and return its zero level set as a mesh."""
+def extract_mesh(field: Field, config: ExtractionConfig = ExtractionConfig(),
+                 hint_points: np.ndarray | None = None) -> Extraction:
+    """Evaluate ``field`` on the grid and return its zero level set as a mesh.
+
+    hint_points: optional (n, 3) points known to lie on or near the surface (the
+    input cloud); coarse-to-fine refines every cell that holds one.
+    """
     start = time.perf_counter()
-    values, evaluations = (_coarse_to_fine if config.coarse_to_fine else _dense)(field, config)
+    if config.coarse_to_fine:
+        values, evaluations = _coarse_to_fine(field, config, hint_points)
+    else:
+        values, evaluations = _dense(field, config)
     evaluated = time.perf_counter()
     mesh = mesh_from_grid(values, config.resolution)
     return Extraction(mesh, values, evaluations, evaluated - start, time.perf_counter() - evaluated)

@@ -12,10 +12,10 @@ def sphere_field(points):
 
 
 def thin_plate_and_rod(points):
-    """Union of a thin plate (4 mm) and a thin rod (radius 6 mm): the hard case for coarse grids."""
-    plate = np.abs(points[:, 1] - 0.1) - 0.002
+    """Union of a thin plate (12 mm) and a thin rod (radius 8 mm): thinner than the coarse spacing (34 mm)."""
+    plate = np.abs(points[:, 1] - 0.12) - 0.006  # between the coarse samples at y = 0.103 and 0.1375
     plate = np.maximum(plate, np.abs(points[:, [0, 2]]).max(axis=1) - 0.35)
-    rod = np.linalg.norm(points[:, [0, 2]] - 0.2, axis=1) - 0.006
+    rod = np.linalg.norm(points[:, [0, 2]] - 0.2, axis=1) - 0.008
     rod = np.maximum(rod, np.abs(points[:, 1]) - 0.4)
     return np.minimum(plate, rod)
 
@@ -30,10 +30,23 @@ def test_dense_sphere_mesh_is_correct_and_outward():
     assert np.abs(r - 0.3).max() < 2e-3
 
 
-@pytest.mark.parametrize("field", [sphere_field, thin_plate_and_rod])
-def test_coarse_to_fine_matches_dense(field):
+def thin_surface_points():
+    """Points on the thin plate and rod, as an input cloud would provide."""
+    rng = np.random.default_rng(7)
+    plate = np.column_stack([rng.uniform(-0.35, 0.35, 300), np.full(300, 0.126), rng.uniform(-0.35, 0.35, 300)])
+    angle = rng.uniform(0, 2 * np.pi, 100)
+    rod = np.column_stack([0.2 + 0.008 * np.cos(angle), rng.uniform(-0.4, 0.4, 100), 0.2 + 0.008 * np.sin(angle)])
+    return np.concatenate([plate, rod])
+
+
+@pytest.mark.parametrize("field,config,hints", [
+    (sphere_field, ExtractionConfig(resolution=128), None),
+    (thin_plate_and_rod, ExtractionConfig(resolution=128), thin_surface_points()),  # found via the input points
+    (thin_plate_and_rod, ExtractionConfig(resolution=128, band=1.0), None),        # found via |f| band
+])
+def test_coarse_to_fine_matches_dense(field, config, hints):
     dense = extract_mesh(field, ExtractionConfig(resolution=128, coarse_to_fine=False))
-    fine = extract_mesh(field, ExtractionConfig(resolution=128))
+    fine = extract_mesh(field, config, hint_points=hints)
     assert fine.evaluations < 0.25 * dense.evaluations
     points = np.random.default_rng(0).uniform(-0.55, 0.55, size=(100_000, 3))
     occ_dense = occupancy.inside(dense.mesh.vertices, dense.mesh.faces, points)
@@ -41,6 +54,13 @@ def test_coarse_to_fine_matches_dense(field):
     assert iou(occ_fine, occ_dense) >= 0.995
     # the surfaces coincide: identical vertices wherever the grids agree near the surface
     assert abs(len(fine.mesh.faces) - len(dense.mesh.faces)) <= 0.01 * len(dense.mesh.faces)
+
+
+def test_thin_part_between_coarse_samples_is_missed_without_help():
+    # documents why hint points / band exist: sign changes alone miss the 12 mm plate
+    fine = extract_mesh(thin_plate_and_rod, ExtractionConfig(resolution=128))
+    dense = extract_mesh(thin_plate_and_rod, ExtractionConfig(resolution=128, coarse_to_fine=False))
+    assert len(fine.mesh.faces) < 0.5 * len(dense.mesh.faces)
 
 
 def test_no_surface_gives_empty_mesh():
