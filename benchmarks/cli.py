@@ -4,8 +4,109 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from data_gen import cli as datagen_cli
+
+
+def _parse_overrides(items: list[str], parser: argparse.ArgumentParser) -> dict[str, dict]:
+    """``["ns.regularization=1e-6", "spsr.depth=9"]`` -> {"ns": {"regularization": 1e-6}, ...}."""
+    import json
+
+    out: dict[str, dict] = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        method, _, fieldname = name.partition(".")
+        if not value or not fieldname:
+            parser.error(f"--set {item!r}: expected METHOD.FIELD=VALUE, e.g. ns.regularization=1e-6")
+        try:
+            parsed = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = value
+        out.setdefault(method, {})[fieldname] = parsed
+    return out
+
+
+def add_run_parser(commands: argparse._SubParsersAction) -> None:
+    from benchmarks.methods import METHODS
+
+    run = commands.add_parser(
+        "run", help="reconstruct a dataset split with some methods, score and store the results",
+        description="Reconstruct every case of a split with each method, score it with the metric suite, "
+                    "and store one row per (method, config, case) in a SQLite file. Rerunning skips "
+                    "finished rows, so an interrupted run continues where it stopped.",
+        epilog="example:\n  nkf-bench run --dataset data/smoke --methods ns,spsr --split test --points 1000",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    run.add_argument("--dataset", type=Path, required=True, help="dataset folder built by `nkf-bench datagen`")
+    run.add_argument("--methods", default="ns,spsr", help=f"comma-separated; known: {', '.join(METHODS.names())}")
+    run.add_argument("--split", default="test", choices=("train", "val", "test"))
+    run.add_argument("--categories", help="comma-separated subset (default: every category of the split)")
+    run.add_argument("--per-category", type=int, metavar="N", help="only the first N cases of each category")
+    run.add_argument("--points", type=int, default=1000, help="input points per shape (default 1000)")
+    run.add_argument("--noise", type=float, default=0.0, help="Gaussian noise std on positions (default 0)")
+    run.add_argument("--partial", action="store_true", help="partial inputs (at most 50%% of the surface)")
+    run.add_argument("--input-seed", type=int, default=0, help="seed of the input derivation (default 0)")
+    run.add_argument("--resolution", type=int, default=128, help="extraction grid cells per axis (default 128)")
+    run.add_argument("--dense", action="store_true", help="evaluate the whole grid instead of coarse-to-fine")
+    run.add_argument("--set", action="append", default=[], metavar="METHOD.FIELD=VALUE",
+                     help="override a method config field, e.g. --set ns.regularization=1e-6")
+    run.add_argument("--experiment", default="default", help="label stored with the rows (default: default)")
+    run.add_argument("--results", type=Path, default=Path("results/results.sqlite"), help="SQLite results file")
+    run.add_argument("--meshes-out", type=Path, default=Path("results/meshes"), help="where meshes are written")
+    run.add_argument("--metric-samples", type=int, default=100_000, help="points sampled per surface")
+    run.set_defaults(handler=run_benchmark)
+
+
+def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from tqdm import tqdm
+
+    from benchmarks.methods import METHODS
+    from benchmarks.runner import RunConfig, run
+    from benchmarks.store import ResultStore
+    from benchmarks.tables import category_table
+    from data_gen.inputs import InputSpec
+    from nkf.extraction import ExtractionConfig
+
+    names = [m.strip() for m in args.methods.split(",") if m.strip()]
+    unknown = [m for m in names if m not in METHODS]
+    if not names or unknown:
+        parser.error(f"unknown methods: {', '.join(unknown) or '(none given)'} (known: {', '.join(METHODS.names())})")
+    overrides = _parse_overrides(args.set, parser)
+    stray = sorted(set(overrides) - set(names))
+    if stray:
+        parser.error(f"--set names methods that are not run: {', '.join(stray)}")
+    try:
+        spec = InputSpec(n_points=args.points, noise=args.noise, partial=args.partial, seed=args.input_seed)
+        extraction = ExtractionConfig(resolution=args.resolution, coarse_to_fine=not args.dense)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if not args.dataset.is_dir():
+        parser.error(f"--dataset {args.dataset}: no such folder")
+    config = RunConfig(dataset=args.dataset, split=args.split,
+                       categories=tuple(c for c in (args.categories or "").split(",") if c),
+                       per_category=args.per_category, methods={m: overrides.get(m, {}) for m in names},
+                       input=spec, extraction=extraction, experiment=args.experiment, results=args.results,
+                       meshes=args.meshes_out, metric_samples=args.metric_samples)
+
+    def progress(jobs, total):
+        return tqdm(jobs, total=total, desc="run", unit="case", disable=args.no_progress)
+
+    try:
+        summary = run(config, progress)
+    except (FileNotFoundError, KeyError) as exc:
+        print(f"nkf-bench: error: {exc.args[0] if exc.args else exc}", file=sys.stderr)
+        return 2
+    with ResultStore(args.results) as store:
+        rows = [r for r in store.rows(experiment=args.experiment) if r.method in names
+                and r.input.get("n_points") == args.points and r.input.get("noise") == args.noise
+                and r.input.get("partial") == args.partial and r.dataset == str(args.dataset)
+                and r.input.get("resolution") == args.resolution]
+    print(category_table(rows))
+    print(f"{summary.done} cases run, {summary.skipped} already stored, {summary.failed} failed; "
+          f"results in {args.results}, meshes in {args.meshes_out}")
+    for line in summary.failures:
+        print(f"failed: {line}", file=sys.stderr)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -13,10 +114,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="nkf-bench",
         description="Neural Kernel Fields reproduction: datasets, methods and benchmarks for surface "
                     "reconstruction from oriented point clouds. Data is procedural or local (not ShapeNet).",
-        epilog="start with: nkf-bench datagen --preset smoke && nkf-bench datagen preview --data data/smoke")
+        epilog="start with:\n  nkf-bench datagen --preset smoke\n  nkf-bench datagen preview --data data/smoke\n"
+               "  nkf-bench run --dataset data/smoke --methods ns,spsr",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     datagen_cli.add_parser(commands)
+    add_run_parser(commands)
     return parser
 
 

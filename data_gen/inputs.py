@@ -6,6 +6,7 @@ partial, seed) always gives the same cloud, so every method sees the same input.
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,3 +88,13 @@ def make_input(points: np.ndarray, normals: np.ndarray, spec: InputSpec,
     out_normals = normals[chosen]
     out_normals = out_normals / np.linalg.norm(out_normals, axis=1, keepdims=True)
     return PointCloud(out_points, out_normals)
+
+
+def shape_input(points: np.ndarray, normals: np.ndarray, shape_key: str, spec: InputSpec) -> PointCloud:
+    """The benchmark input of one shape: ``make_input`` seeded by (spec.seed, ``shape_key``).
+
+    shape_key: a stable name of the shape, e.g. 'chair/test_00003'; every method
+    evaluated on that shape with the same spec sees exactly the same cloud.
+    """
+    seq = np.random.SeedSequence([spec.seed, zlib.crc32(shape_key.encode())])
+    return make_input(points, normals, spec, np.random.default_rng(seq))

@@ -1,0 +1,58 @@
+"""Where a result came from: code version, package versions, hardware."""
+
+from __future__ import annotations
+
+import functools
+import os
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("numpy", "scipy", "torch", "trimesh", "manifold3d", "libigl", "pymeshlab", "scikit-image")
+
+
+def git_commit() -> str:
+    """HEAD of the project's checkout, with '-dirty' for uncommitted changes; 'unknown' outside git."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return head + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+@functools.lru_cache(maxsize=1)
+def provenance() -> dict[str, Any]:
+    """Facts recorded with every result row (computed once per process)."""
+    versions = {}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = "missing"
+    device = f"CPU: {cpu_name()}, {os.cpu_count()} cores"
+    try:
+        import torch
+
+        device += f", torch threads {torch.get_num_threads()}"
+        if torch.cuda.is_available():
+            device += f"; GPU: {torch.cuda.get_device_name(0)}"
+    except ImportError:
+        pass
+    return {"git_commit": git_commit(), "packages": versions, "device": device,
+            "python": platform.python_version(), "platform": platform.platform()}

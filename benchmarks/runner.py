@@ -1,0 +1,181 @@
+"""Reconstruct every case of a dataset split with each method, score it, store one row each."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from benchmarks import methods as method_registry
+from benchmarks.metrics import EMPTY, GroundTruth, evaluate_mesh
+from benchmarks.provenance import provenance
+from benchmarks.store import ResultRow, ResultStore
+from data_gen.inputs import InputSpec, shape_input
+from data_gen.shapefiles import is_complete, load_shape
+from nkf.extraction import ExtractionConfig
+from nkf.interface import InputError, ReconstructionError
+
+METRIC_VERSION = "convonet-1"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One shape of a dataset split; ``fingerprint`` is the hash of its meta.json."""
+
+    dataset: Path
+    category: str
+    shape_id: str
+    fingerprint: str
+
+    @property
+    def path(self) -> Path:
+        return self.dataset / self.category / self.shape_id
+
+    @property
+    def name(self) -> str:
+        return f"{self.category}/{self.shape_id}"
+
+
+def list_cases(dataset: Path, split: str, categories: Iterable[str] | None = None,
+               per_category: int | None = None) -> list[Case]:
+    """Cases listed in ``<category>/<split>.lst`` (all categories unless given), in a stable order."""
+    dataset = Path(dataset)
+    if not (dataset / "manifest.json").is_file():
+        raise FileNotFoundError(f"{dataset}: not a dataset folder (no manifest.json); build one with "
+                                "`nkf-bench datagen`")
+    wanted = sorted(categories) if categories else sorted(
+        p.name for p in dataset.iterdir() if (p / f"{split}.lst").is_file())
+    cases = []
+    for category in wanted:
+        listing = dataset / category / f"{split}.lst"
+        if not listing.is_file():
+            raise FileNotFoundError(f"{listing}: no {split} split for category {category!r}")
+        names = listing.read_text().split()[:per_category]
+        for name in names:
+            meta = dataset / category / name / "meta.json"
+            if not is_complete(meta.parent):
+                raise FileNotFoundError(f"{meta.parent}: listed in {listing.name} but incomplete")
+            cases.append(Case(dataset, category, name, hashlib.sha256(meta.read_bytes()).hexdigest()[:16]))
+    return cases
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One benchmark run.
+
+    methods: method names with optional config overrides, e.g. {"ns": {}, "spsr": {"depth": 9}}.
+    input: how each case's input cloud is derived.
+    extraction: grid settings for methods that extract a mesh from a field.
+    experiment: label stored with every row (tables and reports group by it).
+    metric_samples: points sampled on each predicted surface.
+    """
+
+    dataset: Path
+    split: str = "test"
+    categories: tuple[str, ...] = ()
+    per_category: int | None = None
+    methods: dict[str, dict[str, Any]] = field(default_factory=lambda: {"ns": {}, "spsr": {}})
+    input: InputSpec = InputSpec()
+    extraction: ExtractionConfig = ExtractionConfig()
+    experiment: str = "default"
+    results: Path = Path("results/results.sqlite")
+    meshes: Path = Path("results/meshes")
+    metric_samples: int = 100_000
+
+
+@dataclass
+class RunSummary:
+    """Counts of what a run did, and the stored path of the results."""
+
+    done: int = 0
+    skipped: int = 0
+    failed: int = 0
+    failures: list[str] = field(default_factory=list)
+
+
+def row_key(experiment: str, method: str, cfg_hash: str, checkpoint: str, case: Case, spec: InputSpec,
+            extraction: ExtractionConfig, metric_samples: int) -> str:
+    """Hash of everything that determines a row."""
+    payload = {"experiment": experiment, "method": method, "config": cfg_hash, "checkpoint": checkpoint,
+               "case": [case.category, case.shape_id, case.fingerprint], "input": dataclasses.asdict(spec),
+               "extraction": dataclasses.asdict(extraction), "metric_samples": metric_samples,
+               "metric_version": METRIC_VERSION}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def _write_mesh(mesh: trimesh.Trimesh, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    mesh.export(tmp, file_type="ply")
+    os.replace(tmp, path)
+
+
+def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunConfig, key: str) -> ResultRow:
+    """Reconstruct and score one case; failures become rows with status 'failed'."""
+    shape = load_shape(case.path)
+    cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, config.input)
+    gt = GroundTruth(shape.surface_points, shape.surface_normals, shape.uniform_points, shape.uniform_occupancy)
+    status, error, timings, mesh_path = "ok", "", {}, ""
+    try:
+        recon = method.reconstruct(cloud.points, cloud.normals, config.extraction)
+        timings.update(recon.timings)
+        if len(recon.mesh.faces) == 0:
+            status, error = "failed", "empty mesh (the field has no zero crossing in the box)"
+        else:
+            out = config.meshes / config.experiment / f"{method_name}-{cfg_hash}" / case.category / f"{case.shape_id}.ply"
+            _write_mesh(recon.mesh, out)
+            mesh_path = str(out)
+    except (ReconstructionError, InputError) as exc:
+        status, error, recon = "failed", str(exc), None
+    except Exception as exc:  # a bug in one method on one case must not stop the run; it is recorded
+        status, error, recon = "failed", f"{type(exc).__name__}: {exc}", None
+    start = time.perf_counter()
+    if status == "ok":
+        rng = np.random.default_rng(int(key[:16], 16))
+        metrics = evaluate_mesh(recon.mesh, gt, rng, config.metric_samples).as_dict()
+    else:
+        metrics = EMPTY.as_dict()
+    timings["metrics"] = time.perf_counter() - start
+    return ResultRow(
+        key=key, experiment=config.experiment, method=method_name, config_hash=cfg_hash,
+        config=json.loads(method_registry.config_json(method.config)),
+        checkpoint_hash=getattr(method, "checkpoint_hash", "none"), dataset=str(case.dataset),
+        category=case.category, shape_id=case.shape_id,
+        input={**dataclasses.asdict(config.input), "resolution": config.extraction.resolution},
+        status=status, error=error, metrics=metrics, timings=timings, mesh_path=mesh_path,
+        provenance=provenance(), created=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
+
+
+def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None = None) -> RunSummary:
+    """Run every (method, case) pair not yet stored; returns counts."""
+    cases = list_cases(config.dataset, config.split, config.categories or None, config.per_category)
+    built = {name: method_registry.build(name, overrides) for name, overrides in config.methods.items()}
+    summary = RunSummary()
+    jobs = [(name, case) for name in built for case in cases]
+    with ResultStore(config.results) as store:
+        iterator = progress(jobs, len(jobs)) if progress else jobs
+        for name, case in iterator:
+            method, method_config = built[name]
+            cfg_hash = method_registry.config_hash(name, method_config)
+            key = row_key(config.experiment, name, cfg_hash, getattr(method, "checkpoint_hash", "none"), case,
+                          config.input, config.extraction, config.metric_samples)
+            if store.has(key):
+                summary.skipped += 1
+                continue
+            row = run_case(method, name, cfg_hash, case, config, key)
+            store.put(row)
+            summary.done += 1
+            if row.status != "ok":
+                summary.failed += 1
+                summary.failures.append(f"{name} on {case.name}: {row.error}")
+    return summary
