@@ -27,14 +27,19 @@ class NeuralSplinesConfig:
     epsilon: offset of the +/- constraints along the normals (unit frame). 0.005 scored
              a little better than 0.01 and 0.02 on validation shapes.
     regularization: ridge lambda relative to the mean Gram diagonal; raise it for noisy input.
-    dtype: 'float64' (default; the solve is ill-conditioned at tiny lambda) or 'float32'.
-    eval_chunk: query points per kernel block during evaluation.
+    dtype: precision of the Gram matrix and solve: 'float64' (default; the system is
+           ill-conditioned at tiny lambda) or 'float32'.
+    eval_dtype: precision of the kernel entries during evaluation. The sum over centres
+           is always accumulated in float64: a float32 sum of ~3000 terms of size ~3
+           errs by ~1e-3 in f, float32 entries with a float64 sum by ~5e-5, at 2.5x the speed.
+    eval_chunk: query points per kernel block during evaluation (1024 keeps blocks in cache).
     """
 
     epsilon: float = 0.005
     regularization: float = 1e-8
     dtype: str = "float64"
-    eval_chunk: int = 8192
+    eval_dtype: str = "float32"
+    eval_chunk: int = 1024
 
 
 def constraints(points: np.ndarray, normals: np.ndarray, epsilon: float,
@@ -53,16 +58,22 @@ def constraints(points: np.ndarray, normals: np.ndarray, epsilon: float,
     return np.concatenate([outside, inside]), np.concatenate([np.full(n, epsilon), np.full(n, -epsilon)])
 
 
+_DTYPES = {"float64": torch.float64, "float32": torch.float32}
+
+
 class KernelField:
-    """f(x) = sum_j alpha_j K(x, c_j) for fixed centres ``c`` (m, d) and coefficients ``alpha`` (m,)."""
+    """f(x) = sum_j alpha_j K(x, c_j) for fixed centres ``c`` (m, 3) and coefficients ``alpha`` (m,).
+
+    Kernel entries are computed in ``centres.dtype``; the sum is accumulated in float64.
+    """
 
     def __init__(self, centres: torch.Tensor, alpha: torch.Tensor, chunk: int) -> None:
-        self.centres, self.alpha, self.chunk = centres, alpha, chunk
+        self.centres, self.alpha, self.chunk = centres, alpha.to(torch.float64), chunk
 
     @torch.no_grad()
     def __call__(self, points: np.ndarray) -> np.ndarray:
         q = torch.as_tensor(np.asarray(points), dtype=self.centres.dtype)
-        out = torch.cat([neural_spline_kernel(q[i : i + self.chunk], self.centres) @ self.alpha
+        out = torch.cat([neural_spline_kernel(q[i : i + self.chunk], self.centres).to(torch.float64) @ self.alpha
                          for i in range(0, len(q), self.chunk)])
         return out.numpy()
 
@@ -78,7 +89,7 @@ class NeuralSplines:
     def fit(self, points: np.ndarray, normals: np.ndarray) -> KernelField:
         """Solve for the coefficients; returns the field."""
         points, normals = validate_cloud(points, normals)
-        dtype = {"float64": torch.float64, "float32": torch.float32}[self.config.dtype]
+        dtype = _DTYPES[self.config.dtype]
         centres_np, targets_np = constraints(points, normals, self.config.epsilon)
         centres = torch.as_tensor(centres_np, dtype=dtype)
         targets = torch.as_tensor(targets_np, dtype=dtype)
@@ -88,7 +99,7 @@ class NeuralSplines:
                 alpha = ridge_solve(gram, targets, self.config.regularization)
             except SolveError as exc:
                 raise ReconstructionError(f"neural splines: {exc}") from None
-        return KernelField(centres, alpha, self.config.eval_chunk)
+        return KernelField(centres.to(_DTYPES[self.config.eval_dtype]), alpha, self.config.eval_chunk)
 
     def reconstruct(self, points: np.ndarray, normals: np.ndarray,
                     extraction: ExtractionConfig = ExtractionConfig()) -> Reconstruction:

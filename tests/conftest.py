@@ -20,3 +20,17 @@ def run_cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
 @pytest.fixture
 def cli():
     return run_cli
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory):
+    """Two categories x two test shapes with small sample counts, built once per session."""
+    from data_gen.dataset import DatasetConfig, SplitCounts, build_dataset
+    from data_gen.shapefiles import SampleConfig
+
+    out = tmp_path_factory.mktemp("tiny") / "data"
+    config = DatasetConfig(categories=("chair", "lamp"), objects=SplitCounts(test=2),
+                           samples=SampleConfig(n_surface=20_000, n_uniform=20_000, n_near=2000))
+    summary = build_dataset(out, config, workers=1)
+    assert not summary.failures
+    return out

@@ -1,0 +1,114 @@
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+from conftest import ROOT
+from benchmarks.methods import METHODS
+from benchmarks.runner import RunConfig, list_cases, run
+from benchmarks.store import ResultStore
+from benchmarks.tables import category_table
+from data_gen.inputs import InputSpec
+from nkf.extraction import ExtractionConfig
+
+FAST = ExtractionConfig(resolution=32)
+
+
+def _config(tmp_path, dataset, **kw):
+    base = dict(dataset=dataset, input=InputSpec(n_points=300), extraction=FAST, results=tmp_path / "r.sqlite",
+                meshes=tmp_path / "meshes", metric_samples=5000)
+    base.update(kw)
+    return RunConfig(**base)
+
+
+def test_every_registered_method_runs_on_a_tiny_shape(tmp_path, tiny_dataset):
+    config = _config(tmp_path, tiny_dataset, methods={name: {} for name in METHODS.names()}, categories=("chair",))
+    summary = run(config)
+    assert summary.done == 2 * len(METHODS.names()) and summary.failed == 0, summary.failures
+    with ResultStore(config.results) as store:
+        rows = store.rows()
+    assert {r.method for r in rows} == set(METHODS.names())
+    for row in rows:
+        assert row.status == "ok" and 0.3 < row.metrics["iou"] <= 1.0
+        assert set(row.timings) >= {"fit", "metrics"}
+        assert row.provenance["git_commit"] and row.provenance["packages"]["torch"] != "missing"
+        assert os.path.exists(row.mesh_path)
+    table = category_table(rows)
+    assert "mean (class)" in table and "chair" in table
+
+
+def test_rerun_skips_and_changes_make_new_rows(tmp_path, tiny_dataset):
+    config = _config(tmp_path, tiny_dataset, methods={"spsr": {}})
+    first = run(config)
+    again = run(config)
+    assert first.done == 4 and again.done == 0 and again.skipped == 4
+    other = run(_config(tmp_path, tiny_dataset, methods={"spsr": {"depth": 7}}))
+    noisy = run(_config(tmp_path, tiny_dataset, methods={"spsr": {}}, input=InputSpec(n_points=300, noise=0.005)))
+    assert other.done == 4 and noisy.done == 4
+    with ResultStore(config.results) as store:
+        assert len(store.rows()) == 12
+
+
+def test_failures_are_recorded_and_the_run_goes_on(tmp_path, tiny_dataset):
+    # a negative ridge makes the Gram matrix indefinite: Cholesky fails on every case
+    config = _config(tmp_path, tiny_dataset, methods={"ns": {"regularization": -10.0}, "spsr": {}})
+    summary = run(config)
+    assert summary.failed == 4 and summary.done == 8
+    with ResultStore(config.results) as store:
+        ns = store.rows(method="ns")
+        spsr = store.rows(method="spsr")
+    assert all(r.status == "failed" and "Cholesky" in r.error and r.metrics["iou"] == 0 for r in ns)
+    assert all(r.status == "ok" for r in spsr)
+
+
+def test_cases_listing(tiny_dataset):
+    cases = list_cases(tiny_dataset, "test")
+    assert [c.name for c in cases] == ["chair/test_00000", "chair/test_00001", "lamp/test_00000", "lamp/test_00001"]
+    assert len({c.fingerprint for c in cases}) == 4
+
+
+def test_killed_run_resumes_without_lost_or_duplicated_rows(tmp_path, tiny_dataset):
+    results = tmp_path / "kill.sqlite"
+    args = [sys.executable, "-m", "benchmarks.cli", "--no-progress", "run", "--dataset", str(tiny_dataset),
+            "--methods", "ns,spsr", "--points", "300", "--resolution", "32", "--metric-samples", "5000",
+            "--results", str(results), "--meshes-out", str(tmp_path / "m")]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(args, env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 180
+    stored = 0
+    while time.time() < deadline and stored < 3:
+        time.sleep(0.1)
+        if results.exists():
+            try:
+                with sqlite3.connect(results, timeout=5) as db:
+                    stored = db.execute("SELECT COUNT(*) FROM results").fetchone()[0]
+            except sqlite3.OperationalError:
+                pass
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert 3 <= stored < 8, "the run finished before it could be killed"
+    result = subprocess.run(args, env=env, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    with sqlite3.connect(results) as db:
+        keys = [k for (k,) in db.execute("SELECT key FROM results")]
+        pairs = db.execute("SELECT method, category, shape_id FROM results").fetchall()
+    assert len(keys) == 8 == len(set(keys)) == len(set(pairs))
+    assert "already stored" in result.stdout
+
+
+def test_run_cli_errors(cli, tmp_path, tiny_dataset):
+    r = cli("run", "--dataset", str(tiny_dataset), "--methods", "ns,magic")
+    assert r.returncode == 2 and "unknown methods: magic" in r.stderr
+    r = cli("run", "--dataset", str(tmp_path / "nope"))
+    assert r.returncode == 2 and "no such folder" in r.stderr
+    r = cli("run", "--dataset", str(tiny_dataset), "--points", "0")
+    assert r.returncode == 2 and "n_points must be positive" in r.stderr
+    r = cli("run", "--dataset", str(tiny_dataset), "--set", "spsr.bogus=1", "--methods", "spsr",
+            "--results", str(tmp_path / "x.sqlite"))
+    assert r.returncode == 2 and "unknown config fields bogus" in r.stderr
+    (tmp_path / "notdata").mkdir()
+    r = cli("run", "--dataset", str(tmp_path / "notdata"))
+    assert r.returncode == 2 and "not a dataset folder" in r.stderr
