@@ -16,12 +16,17 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP)
 
+RESULTS ?= results/demo
+
 demo: $(STAMP)
 	$(BIN)/nkf-bench datagen --preset smoke --out $(DATA)
 	$(BIN)/nkf-bench datagen preview --data $(DATA) --out $(DATA)/preview.png
+	$(BIN)/nkf-bench run --dataset $(DATA) --methods ns,spsr --split test --points 1000 --noise 0.0 \
+		--experiment demo --results $(RESULTS)/results.sqlite --meshes-out $(RESULTS)/meshes
+	@echo "preview: $(DATA)/preview.png  results: $(RESULTS)/results.sqlite  meshes: $(RESULTS)/meshes"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:
-	rm -rf $(VENV) data/smoke .pytest_cache
+	rm -rf $(VENV) data/smoke results/demo .pytest_cache
