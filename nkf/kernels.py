@@ -36,8 +36,17 @@ def homogeneous(x: torch.Tensor) -> torch.Tensor:
 
 
 def _entries(u: torch.Tensor, ab: torch.Tensor) -> torch.Tensor:
-    """Kernel values from inner products ``u`` and norm products ``ab`` (same shape); in place on ``u``."""
-    gap = (ab - u).clamp_(min=0).sqrt_()          # sqrt(ab - u)
+    """Kernel values from inner products ``u`` and norm products ``ab`` (same shape); in place on ``u``.
+
+    ab - u cancels catastrophically for (nearly) coincident inputs: its rounding
+    error, about eps * ab, would enter theta as sqrt(eps) and put noise of that
+    relative size on the Gram diagonal (a random, possibly negative ridge).
+    Differences below 4 eps * ab are therefore taken as exactly zero, which makes
+    K(x, x) = 2 |x~|^2 exact.
+    """
+    tol = 4.0 * torch.finfo(u.dtype).eps
+    gap = ab - u
+    gap = gap.masked_fill_(gap <= tol * ab, 0.0).sqrt_()  # sqrt(ab - u)
     theta = (ab + u).clamp_(min=0).sqrt_()         # sqrt(ab + u)
     theta = torch.atan2(gap, theta, out=theta).mul_(2.0)
     cos_t = u.div_(ab)                             # u is consumed: cos(theta) = u / ab
@@ -75,7 +84,9 @@ class _NeuralSplineKernel(torch.autograd.Function):
         u = x @ z.T
         ab = a[:, None] * b[None, :]
         cos_t = (u / ab).clamp(-1.0, 1.0)
-        theta = 2.0 * torch.atan2((ab - u).clamp(min=0).sqrt(), (ab + u).clamp(min=0).sqrt())
+        gap = ab - u
+        gap = gap.masked_fill(gap <= 4.0 * torch.finfo(u.dtype).eps * ab, 0.0)
+        theta = 2.0 * torch.atan2(gap.sqrt(), (ab + u).clamp(min=0).sqrt())
         sin_t = torch.sin(theta).clamp(min=_SIN_MIN)
         # pi K = ab sin + 2 (pi - theta) u, with cos = u / ab:
         #   d(pi K)/du = 2 (pi - theta) + cot

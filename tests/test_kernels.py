@@ -49,6 +49,20 @@ def test_gradient_finite_on_coincident_points():
     assert torch.isfinite(g).all()
 
 
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_gram_diagonal_is_exact(dtype):
+    # rounding in ab - u must not leak onto the diagonal as sqrt(eps)-sized noise
+    x = (torch.rand(500, 19, dtype=torch.float64) - 0.5).to(dtype)
+    k = neural_spline_kernel(x, x)
+    exact = 2 * (x.double().pow(2).sum(1) + 1)
+    assert ((torch.diagonal(k).double() - exact).abs() / exact).max() < 10 * torch.finfo(dtype).eps
+
+
+def test_gram_gradient_matches_finite_differences():
+    x = torch.rand(6, 4, dtype=torch.float64, requires_grad=True)
+    assert torch.autograd.gradcheck(lambda a: neural_spline_kernel(a, a), (x,))
+
+
 def test_diagonal_and_symmetry_and_positive_definite():
     rng = np.random.default_rng(2)
     x = torch.from_numpy(rng.uniform(-0.5, 0.5, size=(300, 3)))

@@ -1,0 +1,135 @@
+"""The feature backbone phi (paper §3.3): points -> M^3 grid -> PointNet per cell -> 3D U-Net -> trilinear features.
+
+Grid layout: (batch, channels, Mx, My, Mz) over the box [-0.55, 0.55]^3 with
+cell centres at -0.55 + (i + 1/2) * 1.1 / M.  Empty cells carry zero features.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from data_gen.frame import BOX_HALF
+
+
+@dataclass(frozen=True)
+class BackboneConfig:
+    """Sizes of phi.
+
+    grid: cells per axis M.
+    point_channels: width of the per-cell PointNet (and of the U-Net input).
+    unet_channels: channels per U-Net level (one entry per level).
+    features: output feature dimension d.
+    groups: GroupNorm groups.
+    """
+
+    grid: int = 32
+    point_channels: int = 32
+    unet_channels: tuple[int, ...] = (16, 32, 64)
+    features: int = 16
+    groups: int = 4
+
+
+def cell_index(points: torch.Tensor, grid: int) -> torch.Tensor:
+    """(n,) flat cell index of ``points`` : (n, 3) in the M^3 grid (points outside are clamped)."""
+    ijk = ((points + BOX_HALF) / (2 * BOX_HALF) * grid).floor().long().clamp_(0, grid - 1)
+    return (ijk[:, 0] * grid + ijk[:, 1]) * grid + ijk[:, 2]
+
+
+def cell_centres(index: torch.Tensor, grid: int) -> torch.Tensor:
+    """(n, 3) centres of flat cell indices ``index`` : (n,)."""
+    i = index // (grid * grid)
+    j = (index // grid) % grid
+    k = index % grid
+    ijk = torch.stack([i, j, k], dim=1).to(torch.float32)
+    return -BOX_HALF + (ijk + 0.5) * (2 * BOX_HALF / grid)
+
+
+class CellPointNet(nn.Module):
+    """Per-point MLP on (offset from cell centre, normal), max-pooled per cell, twice (local context)."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.first = nn.Sequential(nn.Linear(6, channels), nn.ReLU(), nn.Linear(channels, channels))
+        self.second = nn.Sequential(nn.ReLU(), nn.Linear(2 * channels, channels), nn.ReLU(),
+                                    nn.Linear(channels, channels))
+
+    @staticmethod
+    def _pool(values: torch.Tensor, index: torch.Tensor, cells: int) -> torch.Tensor:
+        out = values.new_full((cells, values.shape[1]), float("-inf"))
+        out = out.scatter_reduce(0, index[:, None].expand_as(values), values, reduce="amax", include_self=True)
+        return torch.where(torch.isfinite(out), out, torch.zeros_like(out))
+
+    def forward(self, points: torch.Tensor, normals: torch.Tensor, grid: int) -> torch.Tensor:
+        """points, normals: (n, 3) -> (C, M, M, M) grid of cell features."""
+        index = cell_index(points, grid)
+        local = (points - cell_centres(index, grid)) * (grid / (2 * BOX_HALF))  # about [-0.5, 0.5]
+        h = self.first(torch.cat([local, normals], dim=1))
+        pooled = self._pool(h, index, grid**3)
+        h = self.second(torch.cat([h, pooled[index]], dim=1))
+        pooled = self._pool(h, index, grid**3)
+        return pooled.T.reshape(-1, grid, grid, grid)
+
+
+def _block(cin: int, cout: int, groups: int) -> nn.Sequential:
+    return nn.Sequential(nn.Conv3d(cin, cout, 3, padding=1), nn.GroupNorm(min(groups, cout), cout), nn.ReLU(),
+                         nn.Conv3d(cout, cout, 3, padding=1), nn.GroupNorm(min(groups, cout), cout), nn.ReLU())
+
+
+class UNet3D(nn.Module):
+    """A small 3D U-Net from (1, cin, M, M, M) to (1, cout, M, M, M).
+
+    The output layer keeps PyTorch's default initialisation: a zero start would be
+    a saddle point, because the kernel's gradient with respect to the features
+    vanishes at phi = 0.  NKF starts close to Neural Splines through a small
+    feature scale instead (see nkf.model).
+    """
+
+    def __init__(self, cin: int, channels: tuple[int, ...], cout: int, groups: int) -> None:
+        super().__init__()
+        self.down = nn.ModuleList()
+        prev = cin
+        for c in channels:
+            self.down.append(_block(prev, c, groups))
+            prev = c
+        self.up = nn.ModuleList(_block(channels[i] + channels[i + 1], channels[i], groups)
+                                for i in range(len(channels) - 1))
+        self.out = nn.Conv3d(channels[0], cout, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        skips = []
+        for i, block in enumerate(self.down):
+            x = block(x if i == 0 else F.max_pool3d(x, 2))
+            skips.append(x)
+        for i in reversed(range(len(self.up))):
+            x = F.interpolate(x, scale_factor=2, mode="trilinear", align_corners=False)
+            x = self.up[i](torch.cat([x, skips[i]], dim=1))
+        return self.out(x)
+
+
+class Backbone(nn.Module):
+    """phi(. | X): build the feature grid once per input cloud, then query it anywhere."""
+
+    def __init__(self, config: BackboneConfig = BackboneConfig()) -> None:
+        super().__init__()
+        if config.grid % 2 ** (len(config.unet_channels) - 1):
+            raise ValueError(f"grid {config.grid} must be divisible by 2^(levels - 1)")
+        self.config = config
+        self.pointnet = CellPointNet(config.point_channels)
+        self.unet = UNet3D(config.point_channels, config.unet_channels, config.features, config.groups)
+
+    def grid_features(self, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
+        """(n, 3) input points and normals -> (1, d, M, M, M) feature grid."""
+        cells = self.pointnet(points, normals, self.config.grid)
+        return self.unet(cells[None])
+
+
+def interpolate(grid: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+    """Trilinear features of ``grid`` (1, d, M, M, M) at ``points`` (n, 3) -> (n, d)."""
+    # grid_sample indexes (W, H, D) = (z, y, x) and maps [-1, 1] to the outer cell edges
+    coords = (points / BOX_HALF).flip(-1).reshape(1, -1, 1, 1, 3).to(grid.dtype)
+    sampled = F.grid_sample(grid, coords, mode="bilinear", padding_mode="border", align_corners=False)
+    return sampled.reshape(grid.shape[1], -1).T
