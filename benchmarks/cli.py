@@ -40,7 +40,7 @@ def add_run_parser(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--dataset", type=Path, required=True, help="dataset folder built by `nkf-bench datagen`")
     run.add_argument("--methods", default="ns,spsr", help=f"comma-separated; known: {', '.join(METHODS.names())}")
     run.add_argument("--split", default="test", choices=("train", "val", "test"))
-    run.add_argument("--categories", help="comma-separated subset (default: every category of the split)")
+    run.add_argument("--categories", help="comma-separated subset (default: every object category; name 'room' for scenes)")
     run.add_argument("--per-category", type=int, metavar="N", help="only the first N cases of each category")
     run.add_argument("--points", type=int, default=1000, help="input points per shape (default 1000)")
     run.add_argument("--noise", type=float, default=0.0, help="Gaussian noise std on positions (default 0)")

@@ -20,6 +20,7 @@ from benchmarks import methods as method_registry
 from benchmarks.metrics import EMPTY, GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.store import ResultRow, ResultStore
+from data_gen.dataset import ROOM_CATEGORY
 from data_gen.inputs import InputSpec, shape_input
 from data_gen.shapefiles import is_complete, load_shape
 from nkf.extraction import ExtractionConfig
@@ -48,13 +49,17 @@ class Case:
 
 def list_cases(dataset: Path, split: str, categories: Iterable[str] | None = None,
                per_category: int | None = None) -> list[Case]:
-    """Cases listed in ``<category>/<split>.lst`` (all categories unless given), in a stable order."""
+    """Cases listed in ``<category>/<split>.lst``, in a stable order.
+
+    Without ``categories``: every object category; synthetic rooms are scenes, a
+    separate experiment, and are included only when 'room' is named.
+    """
     dataset = Path(dataset)
     if not (dataset / "manifest.json").is_file():
         raise FileNotFoundError(f"{dataset}: not a dataset folder (no manifest.json); build one with "
                                 "`nkf-bench datagen`")
     wanted = sorted(categories) if categories else sorted(
-        p.name for p in dataset.iterdir() if (p / f"{split}.lst").is_file())
+        p.name for p in dataset.iterdir() if (p / f"{split}.lst").is_file() and p.name != ROOM_CATEGORY)
     cases = []
     for category in wanted:
         listing = dataset / category / f"{split}.lst"

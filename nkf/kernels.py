@@ -81,25 +81,29 @@ class _NeuralSplineKernel(torch.autograd.Function):
         x, z = ctx.saved_tensors
         a = x.norm(dim=1)
         b = z.norm(dim=1)
-        u = x @ z.T
-        ab = a[:, None] * b[None, :]
-        cos_t = (u / ab).clamp(-1.0, 1.0)
-        gap = ab - u
-        gap = gap.masked_fill(gap <= 4.0 * torch.finfo(u.dtype).eps * ab, 0.0)
-        theta = 2.0 * torch.atan2(gap.sqrt(), (ab + u).clamp(min=0).sqrt())
-        sin_t = torch.sin(theta).clamp(min=_SIN_MIN)
+        tol = 4.0 * torch.finfo(x.dtype).eps
+        grad_x = torch.empty_like(x) if ctx.needs_input_grad[0] else None
+        grad_z = torch.zeros_like(z) if ctx.needs_input_grad[1] else None
         # pi K = ab sin + 2 (pi - theta) u, with cos = u / ab:
         #   d(pi K)/du = 2 (pi - theta) + cot
         #   d(pi K)/da = b (1 - 2 cos^2) / sin   (and symmetrically for b)
-        dk_du = (2.0 * (math.pi - theta) + cos_t / sin_t) / math.pi
-        dk_dab = (1.0 - 2.0 * cos_t**2) / sin_t / math.pi  # = dK/da / b = dK/db / a
-        gu = grad * dk_du
-        gab = grad * dk_dab
-        grad_x = grad_z = None
-        if ctx.needs_input_grad[0]:
-            grad_x = gu @ z + (gab @ b)[:, None] * x / a[:, None]
-        if ctx.needs_input_grad[1]:
-            grad_z = gu.T @ x + (gab.T @ a)[:, None] * z / b[:, None]
+        # evaluated block by block, in place, like the forward pass
+        for i in range(0, x.shape[0], _BLOCK):
+            xb, ab_ = x[i : i + _BLOCK], a[i : i + _BLOCK]
+            u = xb @ z.T
+            ab = ab_[:, None] * b[None, :]
+            gap = ab - u
+            gap = gap.masked_fill_(gap <= tol * ab, 0.0).sqrt_()
+            theta = torch.atan2(gap, (ab + u).clamp_(min=0).sqrt_(), out=gap).mul_(2.0)
+            cos_t = u.div_(ab).clamp_(-1.0, 1.0)
+            inv_sin = torch.sin(theta).clamp_(min=_SIN_MIN).reciprocal_()
+            g = grad[i : i + _BLOCK]
+            gu = theta.neg_().add_(math.pi).mul_(2.0).addcmul_(cos_t, inv_sin).mul_(g).mul_(1.0 / math.pi)
+            gab = cos_t.square_().mul_(-2.0).add_(1.0).mul_(inv_sin).mul_(g).mul_(1.0 / math.pi)
+            if grad_x is not None:
+                grad_x[i : i + _BLOCK] = gu @ z + (gab @ b)[:, None] * xb / ab_[:, None]
+            if grad_z is not None:
+                grad_z += gu.T @ xb + (gab.T @ ab_)[:, None] * z / b[:, None]
         return grad_x, grad_z
 
 

@@ -50,6 +50,18 @@ class NKFConfig:
 
 
 @dataclass(frozen=True)
+class TrainOutputs:
+    """What the trainer needs from any learned model for one shape.
+
+    volume_logits: (q_v,) occupancy logits (positive inside) at the volume points;
+    surface_values: (q_s,) what the L1 surface term drives to zero (f / epsilon for NKF).
+    """
+
+    volume_logits: torch.Tensor
+    surface_values: torch.Tensor
+
+
+@dataclass(frozen=True)
 class FittedField:
     """The solved field of one input: centres' features and coefficients.
 
@@ -109,3 +121,16 @@ class NeuralKernelField(nn.Module):
     def logits(self, f: torch.Tensor) -> torch.Tensor:
         """Occupancy logits (positive inside) from field values f (negative inside)."""
         return -self.config.logit_scale * f / self.config.epsilon
+
+    def training_outputs(self, points: torch.Tensor, normals: torch.Tensor, volume: torch.Tensor,
+                         surface: torch.Tensor) -> TrainOutputs:
+        """One fit, then the field at the volume (q_v, 3) and surface (q_s, 3) supervision points."""
+        fitted = self.fit(points, normals)
+        f = self.evaluate(fitted, torch.cat([volume, surface]))
+        return TrainOutputs(self.logits(f[: len(volume)]), f[len(volume):] / self.config.epsilon)
+
+    def field(self, points: torch.Tensor, normals: torch.Tensor):
+        """The implicit f (negative inside) of one cloud, as a function of queries (q, 3) -> (q,)."""
+        fitted = self.fit(points, normals)
+        return lambda queries: self.evaluate(fitted, queries)
+
