@@ -34,3 +34,16 @@ def tiny_dataset(tmp_path_factory):
     summary = build_dataset(out, config, workers=1)
     assert not summary.failures
     return out
+
+
+@pytest.fixture(scope="session")
+def tiny_train_dataset(tmp_path_factory):
+    """One chair for training and one for validation, small samples."""
+    from data_gen.dataset import DatasetConfig, SplitCounts, build_dataset
+    from data_gen.shapefiles import SampleConfig
+
+    out = tmp_path_factory.mktemp("tinytrain") / "data"
+    config = DatasetConfig(categories=("chair",), objects=SplitCounts(train=1, val=1),
+                           samples=SampleConfig(n_surface=20_000, n_uniform=20_000, n_near=20_000))
+    assert not build_dataset(out, config, workers=1).failures
+    return out

@@ -1,0 +1,274 @@
+"""One trainer for NKF and the learned baselines.
+
+Every step draws one training shape, derives a fresh input cloud from its stored
+surface samples (seeded by the trainer's generator), and supervises the model
+with volume occupancy (half uniform, half near-surface points) and, with
+``l1_weight`` > 0, the L1 surface term of eq. 12:
+
+    loss = BCE(logits(volume), occupancy) + l1_weight * mean |surface value|
+
+Checkpoints hold everything needed to resume after a kill (model, optimiser,
+step, RNG states, history) and the configs and data the model was trained on;
+they load with ``torch.load(..., weights_only=True)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from data_gen.inputs import InputSpec, make_input, shape_input
+from data_gen.shapefiles import ShapeData, load_shape
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run.
+
+    dataset: dataset folder; categories: which to train on (empty: every object category).
+    n_points, noise, partial: how input clouds are drawn (fresh every step).
+    steps: optimiser steps (one shape each); lr, clip: Adam step size and gradient-norm clip.
+    n_volume: volume supervision points per step (half uniform, half near-surface).
+    n_surface: surface points for the L1 term; l1_weight: its weight (0 switches it off).
+    val_every: steps between validations; val_shapes: validation shapes per category.
+    checkpoint_every: steps between checkpoints; seed: the trainer's RNG seed.
+    threads: CPU threads; device: 'auto' (CUDA when present), 'cpu' or 'cuda'.
+    """
+
+    dataset: str
+    categories: tuple[str, ...] = ()
+    n_points: int = 1000
+    noise: float = 0.0
+    partial: bool = False
+    steps: int = 2000
+    lr: float = 1e-3
+    clip: float = 10.0
+    n_volume: int = 4000
+    n_surface: int = 1000
+    l1_weight: float = 0.01
+    val_every: int = 200
+    val_shapes: int = 2
+    checkpoint_every: int = 50
+    seed: int = 0
+    threads: int = 2
+    device: str = "auto"
+
+
+def _device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+def shape_names(dataset: Path, split: str, categories: tuple[str, ...]) -> list[str]:
+    """'category/shape_id' of every listed shape of ``split`` (object categories unless named)."""
+    dataset = Path(dataset)
+    wanted = categories or tuple(sorted(p.name for p in dataset.iterdir()
+                                        if (p / f"{split}.lst").is_file() and p.name != "room"))
+    names = []
+    for category in wanted:
+        listing = dataset / category / f"{split}.lst"
+        if not listing.is_file():
+            raise FileNotFoundError(f"{listing}: no {split} split for category {category!r}")
+        names += [f"{category}/{n}" for n in listing.read_text().split()]
+    if not names:
+        raise FileNotFoundError(f"{dataset}: no {split} shapes in categories {', '.join(wanted)}")
+    return names
+
+
+class ShapeCache:
+    """Loads shapes on first use and keeps them (a quick dataset fits in memory)."""
+
+    def __init__(self, dataset: Path) -> None:
+        self.dataset = Path(dataset)
+        self._shapes: dict[str, ShapeData] = {}
+
+    def __getitem__(self, name: str) -> ShapeData:
+        if name not in self._shapes:
+            self._shapes[name] = load_shape(self.dataset / name)
+        return self._shapes[name]
+
+
+@dataclass(frozen=True)
+class Batch:
+    """One shape's tensors: input points/normals (n, 3), volume (v, 3) with occupancy (v,), surface (s, 3)."""
+
+    points: torch.Tensor
+    normals: torch.Tensor
+    volume: torch.Tensor
+    occupancy: torch.Tensor
+    surface: torch.Tensor
+
+
+def draw_batch(shape: ShapeData, config: TrainConfig, rng: np.random.Generator, device: torch.device) -> Batch:
+    """A fresh input and supervision sample of ``shape``."""
+    spec = InputSpec(n_points=config.n_points, noise=config.noise, partial=config.partial)
+    cloud = make_input(shape.surface_points, shape.surface_normals, spec, rng)
+    half = config.n_volume // 2
+    iu = rng.integers(0, len(shape.uniform_points), half)
+    inear = rng.integers(0, len(shape.near_points), config.n_volume - half)
+    volume = np.concatenate([shape.uniform_points[iu], shape.near_points[inear]])
+    occ = np.concatenate([shape.uniform_occupancy[iu], shape.near_occupancy[inear]])
+    surface = shape.surface_points[rng.integers(0, len(shape.surface_points), config.n_surface)]
+
+    def t(a):
+        return torch.as_tensor(np.asarray(a, dtype=np.float32), device=device)
+
+    return Batch(t(cloud.points), t(cloud.normals), t(volume), t(occ), t(surface))
+
+
+def loss_of(model: nn.Module, batch: Batch, l1_weight: float) -> tuple[torch.Tensor, dict[str, float]]:
+    """Eq. 12 for one shape; returns the loss and its parts."""
+    out = model.training_outputs(batch.points, batch.normals, batch.volume, batch.surface)
+    bce = nn.functional.binary_cross_entropy_with_logits(out.volume_logits, batch.occupancy)
+    l1 = out.surface_values.abs().mean()
+    loss = bce + l1_weight * l1
+    return loss, {"loss": loss.item(), "bce": bce.item(), "l1": l1.item()}
+
+
+@torch.no_grad()
+def validation_iou(model: nn.Module, cache: ShapeCache, names: list[str], config: TrainConfig,
+                   device: torch.device, n_queries: int = 20_000) -> float:
+    """Mean IoU of the sign of the logits on each validation shape's uniform points (no meshing)."""
+    model.eval()
+    ious = []
+    spec = InputSpec(n_points=config.n_points, noise=config.noise, partial=config.partial, seed=12345)
+    for name in names:
+        shape = cache[name]
+        cloud = shape_input(shape.surface_points, shape.surface_normals, name, spec)
+        field = model.field(torch.as_tensor(cloud.points, dtype=torch.float32, device=device),
+                            torch.as_tensor(cloud.normals, dtype=torch.float32, device=device))
+        queries = torch.as_tensor(shape.uniform_points[:n_queries], device=device)
+        inside = (field(queries) < 0).cpu().numpy()
+        gt = shape.uniform_occupancy[:n_queries]
+        union = np.logical_or(inside, gt).sum()
+        ious.append(np.logical_and(inside, gt).sum() / union if union else 0.0)
+    model.train()
+    return float(np.mean(ious))
+
+
+def _save_atomic(obj: dict[str, Any], path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def write_curves(history: list[dict[str, float]], out: Path) -> None:
+    """history.csv and curves.png (training loss and validation IoU against step)."""
+    if not history:
+        return
+    keys = sorted({k for row in history for k in row})
+    with open(out / ".history.csv.tmp", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(history)
+    os.replace(out / ".history.csv.tmp", out / "history.csv")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = np.array([r["step"] for r in history])
+    loss = np.array([r.get("loss", np.nan) for r in history])
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    window = max(1, len(loss) // 50)
+    smooth = np.convolve(loss, np.ones(window) / window, mode="valid")
+    ax.plot(steps[window - 1 :], smooth, color="tab:blue", label="training loss (smoothed)")
+    ax.set_xlabel("step")
+    ax.set_ylabel("loss")
+    ax.set_yscale("log")
+    val = [(r["step"], r["val_iou"]) for r in history if "val_iou" in r and not np.isnan(r["val_iou"])]
+    if val:
+        ax2 = ax.twinx()
+        ax2.plot(*zip(*val), "o-", color="tab:orange", label="validation IoU")
+        ax2.set_ylabel("validation IoU")
+        ax2.legend(loc="lower right")
+    ax.legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(out / ".curves.png.tmp.png", dpi=90)
+    plt.close(fig)
+    os.replace(out / ".curves.png.tmp.png", out / "curves.png")
+
+
+def train(model: nn.Module, model_name: str, model_config: Any, config: TrainConfig, out: Path,
+          progress: Callable | None = None) -> dict[str, Any]:
+    """Train ``model`` (resuming from ``out/last.pt`` if present); returns the final checkpoint dict.
+
+    Writes ``out/last.pt`` (resumable), ``out/model.pt`` (weights + configs, for inference),
+    ``out/history.csv`` and ``out/curves.png``.
+    """
+    torch.set_num_threads(config.threads)
+    device = _device(config.device)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = ShapeCache(Path(config.dataset))
+    train_names = shape_names(Path(config.dataset), "train", config.categories)
+    val_names = []
+    for category in sorted({n.split("/")[0] for n in train_names}):
+        try:
+            val_names += shape_names(Path(config.dataset), "val", (category,))[: config.val_shapes]
+        except FileNotFoundError:
+            pass
+    model.to(device)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    rng = np.random.default_rng(config.seed)
+    torch.manual_seed(config.seed)
+    step, history = 0, []
+    meta = {"model": model_name, "model_config": json.loads(json.dumps(dataclasses.asdict(model_config))),
+            "train_config": json.loads(json.dumps(dataclasses.asdict(config))),
+            "train_shapes": len(train_names), "categories": sorted({n.split("/")[0] for n in train_names})}
+    last = out / "last.pt"
+    if last.exists():
+        state = torch.load(last, weights_only=True, map_location=device)
+        def settings(m):  # extending the step budget is a resume, anything else is another run
+            return m["model"], m["model_config"], {k: v for k, v in m["train_config"].items() if k != "steps"}
+
+        if settings(state["meta"]) != settings(meta):
+            raise ValueError(f"{last}: holds a run with other settings; use a new output folder")
+        model.load_state_dict(state["model"])
+        optimiser.load_state_dict(state["optimiser"])
+        step, history = state["step"], state["history"]
+        rng.bit_generator.state = json.loads(state["numpy_rng"])
+        torch.set_rng_state(state["torch_rng"])
+    seconds = history[-1]["seconds"] if history else 0.0
+    steps = range(step, config.steps)
+    iterator = progress(steps, config.steps, step) if progress else steps
+    model.train()
+    for step in iterator:
+        start = time.perf_counter()
+        name = train_names[int(rng.integers(len(train_names)))]
+        batch = draw_batch(cache[name], config, rng, device)
+        loss, parts = loss_of(model, batch, config.l1_weight)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(model.parameters(), config.clip)
+        optimiser.step()
+        seconds += time.perf_counter() - start
+        record = {"step": step + 1, **parts, "seconds": seconds}
+        if val_names and ((step + 1) % config.val_every == 0 or step + 1 == config.steps):
+            record["val_iou"] = validation_iou(model, cache, val_names, config, device)
+        history.append(record)
+        if hasattr(iterator, "set_postfix"):
+            iterator.set_postfix(loss=f"{parts['loss']:.3f}", val=f"{record.get('val_iou', float('nan')):.3f}")
+        if (step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps:
+            _save_atomic({"model": model.state_dict(), "optimiser": optimiser.state_dict(), "step": step + 1,
+                          "history": history, "numpy_rng": json.dumps(rng.bit_generator.state),
+                          "torch_rng": torch.get_rng_state(), "meta": meta}, last)
+            write_curves(history, out)
+    final = {"model": {k: v.cpu() for k, v in model.state_dict().items()}, "meta": {
+        **meta, "steps": config.steps, "train_seconds": seconds,
+        "val_iou": next((r["val_iou"] for r in reversed(history) if "val_iou" in r), None)}}
+    _save_atomic(final, out / "model.pt")
+    write_curves(history, out)
+    return final
