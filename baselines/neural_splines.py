@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from nkf.extraction import ExtractionConfig, extract_mesh
-from nkf.interface import Reconstruction, ReconstructionError, validate_cloud
+from nkf.interface import InputError, Reconstruction, ReconstructionError, validate_cloud
 from nkf.kernels import neural_spline_kernel
 from nkf.solve import SolveError, ridge_solve
 
@@ -33,6 +33,8 @@ class NeuralSplinesConfig:
            is always accumulated in float64: a float32 sum of ~3000 terms of size ~3
            errs by ~1e-3 in f, float32 entries with a float64 sum by ~5e-5, at 2.5x the speed.
     eval_chunk: query points per kernel block during evaluation (1024 keeps blocks in cache).
+    max_points: largest input accepted: the dense solve over 3n centres needs about 144 n^2 bytes
+           (n = 5000: 3.6 GB in float64); subsample larger clouds.
     """
 
     epsilon: float = 0.005
@@ -40,6 +42,7 @@ class NeuralSplinesConfig:
     dtype: str = "float64"
     eval_dtype: str = "float32"
     eval_chunk: int = 1024
+    max_points: int = 5000
 
 
 def constraints(points: np.ndarray, normals: np.ndarray, epsilon: float,
@@ -89,6 +92,9 @@ class NeuralSplines:
     def fit(self, points: np.ndarray, normals: np.ndarray) -> KernelField:
         """Solve for the coefficients; returns the field."""
         points, normals = validate_cloud(points, normals)
+        if len(points) > self.config.max_points:
+            raise InputError(f"neural splines: {len(points)} points exceed max_points={self.config.max_points} "
+                             "of the dense solve; subsample the cloud or raise max_points")
         dtype = _DTYPES[self.config.dtype]
         centres_np, targets_np = constraints(points, normals, self.config.epsilon)
         centres = torch.as_tensor(centres_np, dtype=dtype)

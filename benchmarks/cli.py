@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -57,6 +58,139 @@ def add_run_parser(commands: argparse._SubParsersAction) -> None:
     run.set_defaults(handler=run_benchmark)
 
 
+def add_train_parser(commands: argparse._SubParsersAction) -> None:
+    from benchmarks.methods import MODELS
+
+    train = commands.add_parser(
+        "train", help="train NKF or a learned baseline on a dataset",
+        description="Train a model with one shape per step and inputs drawn fresh from the stored surface "
+                    "samples. Writes OUT/last.pt (resumable: rerun the same command after an interruption), "
+                    "OUT/model.pt (for `run --set MODEL.checkpoint=OUT/model.pt`), history.csv and curves.png.",
+        epilog="example:\n  nkf-bench train --model nkf --dataset data/quick --out runs/nkf --steps 1500",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    train.add_argument("--model", required=True, choices=MODELS.names())
+    train.add_argument("--dataset", type=Path, required=True)
+    train.add_argument("--out", type=Path, required=True, help="run folder")
+    train.add_argument("--categories", help="comma-separated training categories (default: every object category)")
+    train.add_argument("--steps", type=int, default=2000)
+    train.add_argument("--points", type=int, default=1000, help="input points per shape")
+    train.add_argument("--noise", type=float, default=0.0)
+    train.add_argument("--partial", action="store_true")
+    train.add_argument("--lr", type=float, default=1e-3)
+    train.add_argument("--l1-weight", type=float, help="weight of the L1 surface term (default: per model)")
+    train.add_argument("--n-volume", type=int, default=4000, help="volume supervision points per step")
+    train.add_argument("--val-every", type=int, default=200)
+    train.add_argument("--threads", type=int, default=2, help="CPU threads")
+    train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                       help="model config field, e.g. --set features=32 (backbone fields: backbone.grid=32)")
+    train.set_defaults(handler=run_train)
+
+
+def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    import dataclasses
+    import json
+
+    import torch
+    from tqdm import tqdm
+
+    from benchmarks.methods import MODELS
+    from nkf.learned import config_from_dict
+    from nkf.train import TrainConfig, train
+
+    spec = MODELS[args.model]
+    values = json.loads(json.dumps(dataclasses.asdict(spec.config_type())))
+    for item in args.set:
+        name, _, raw = item.partition("=")
+        if not raw:
+            parser.error(f"--set {item!r}: expected FIELD=VALUE")
+        target, *path = name.split(".")
+        holder = values
+        for key in [target, *path][:-1]:
+            if not isinstance(holder.get(key), dict):
+                parser.error(f"--set {item!r}: {args.model} has no config group {key!r}")
+            holder = holder[key]
+        leaf = [target, *path][-1]
+        if leaf not in holder:
+            parser.error(f"--set {item!r}: {args.model} config has no field {leaf!r} (fields: {', '.join(holder)})")
+        try:
+            holder[leaf] = json.loads(raw)
+        except json.JSONDecodeError:
+            holder[leaf] = raw
+    model_config = config_from_dict(spec.config_type, values)
+    if not (args.dataset / "manifest.json").is_file():
+        parser.error(f"--dataset {args.dataset}: not a dataset folder (no manifest.json)")
+    config = TrainConfig(dataset=str(args.dataset),
+                         categories=tuple(c for c in (args.categories or "").split(",") if c),
+                         n_points=args.points, noise=args.noise, partial=args.partial, steps=args.steps,
+                         lr=args.lr, l1_weight=spec.l1_weight if args.l1_weight is None else args.l1_weight,
+                         n_volume=args.n_volume, val_every=args.val_every, seed=args.seed,
+                         threads=args.threads, device=args.device)
+    torch.manual_seed(args.seed)
+    model = spec.build(model_config)
+
+    def progress(steps, total, start):
+        return tqdm(steps, total=total, initial=start, desc=f"train {args.model}", unit="step",
+                    disable=args.no_progress)
+
+    try:
+        final = train(model, args.model, model_config, config, args.out, progress)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"nkf-bench: error: {exc}", file=sys.stderr)
+        return 2
+    meta = final["meta"]
+    print(f"{args.out / 'model.pt'}: {meta['steps']} steps in {meta['train_seconds'] / 60:.1f} min, "
+          f"validation IoU {meta['val_iou']}")
+    return 0
+
+
+def add_reconstruct_parser(commands: argparse._SubParsersAction) -> None:
+    from benchmarks.methods import METHODS
+
+    rec = commands.add_parser(
+        "reconstruct", help="reconstruct a surface from your own oriented point cloud",
+        description="Read an oriented point cloud (PLY with normals, XYZ+normals text, NPZ, or a mesh to "
+                    "sample), normalise it into the unit frame, reconstruct, and write the mesh in the "
+                    "input's units and placement.",
+        epilog="example:\n  nkf-bench reconstruct scan.ply -o mesh.ply --method nkf --resolution 256",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    rec.add_argument("input", type=Path)
+    rec.add_argument("-o", "--out", type=Path, required=True, help="output mesh (.ply, .obj, .off, .stl)")
+    rec.add_argument("--method", default="ns", choices=METHODS.names())
+    rec.add_argument("--resolution", type=int, default=128, help="grid cells per axis (default 128)")
+    rec.add_argument("--checkpoint", help="model checkpoint for learned methods (default: the shipped one)")
+    rec.add_argument("--samples", type=int, default=3000, help="points sampled when the input is a mesh (default 3000)")
+    rec.set_defaults(handler=run_reconstruct)
+
+
+def run_reconstruct(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from benchmarks.reconstruct import read_cloud, reconstruct_cloud, write_mesh_atomic
+    from nkf.interface import InputError, ReconstructionError
+
+    out = args.out
+    if not out.parent.exists() or not os.access(out.parent, os.W_OK) or out.is_dir():
+        print(f"nkf-bench: error: {out}: cannot write there (missing or read-only folder)", file=sys.stderr)
+        return 2
+    if out.suffix.lower() not in (".ply", ".obj", ".off", ".stl", ".glb"):
+        print(f"nkf-bench: error: {out}: unsupported mesh format {out.suffix!r}", file=sys.stderr)
+        return 2
+    overrides = {"checkpoint": args.checkpoint} if args.checkpoint else None
+    try:
+        points, normals = read_cloud(args.input, args.samples)
+        result = reconstruct_cloud(points, normals, args.method, args.resolution, overrides, str(args.input))
+    except (InputError, ReconstructionError, ValueError) as exc:
+        print(f"nkf-bench: error: {exc}", file=sys.stderr)
+        return 2
+    if len(result.mesh.faces) == 0:
+        print(f"nkf-bench: error: {args.input}: {args.method} produced an empty surface", file=sys.stderr)
+        return 1
+    write_mesh_atomic(result.mesh, out)
+    stages = ", ".join(f"{k} {v:.2f}s" for k, v in result.unit.timings.items())
+    print(f"{out}: {len(result.mesh.faces)} faces from {len(points)} points with {args.method} ({stages})")
+    return 0
+
+
 def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from tqdm import tqdm
 
@@ -91,9 +225,11 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     def progress(jobs, total):
         return tqdm(jobs, total=total, desc="run", unit="case", disable=args.no_progress)
 
+    from nkf.interface import InputError
+
     try:
         summary = run(config, progress)
-    except (FileNotFoundError, KeyError) as exc:
+    except (FileNotFoundError, KeyError, InputError) as exc:
         print(f"nkf-bench: error: {exc.args[0] if exc.args else exc}", file=sys.stderr)
         return 2
     with ResultStore(args.results) as store:
@@ -121,6 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     datagen_cli.add_parser(commands)
     add_run_parser(commands)
+    add_train_parser(commands)
+    add_reconstruct_parser(commands)
     return parser
 
 

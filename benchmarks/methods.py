@@ -7,6 +7,7 @@ import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from benchmarks.registry import Registry
@@ -15,15 +16,30 @@ from nkf.interface import Method
 
 @dataclass(frozen=True)
 class MethodSpec:
-    """How to build a method: its config dataclass and a factory taking a config."""
+    """How to build a method: a callable giving its default config, and a factory taking a config."""
 
     name: str
-    config_type: type
+    default_config: Callable[[], Any]
     factory: Callable[[Any], Method]
     description: str
 
 
 METHODS: Registry[MethodSpec] = Registry("method")
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """A trainable model: its config dataclass, constructor, and the default L1 surface weight."""
+
+    name: str
+    config_type: type
+    build: Callable[[Any], Any]
+    l1_weight: float
+    description: str
+
+
+MODELS: Registry[ModelSpec] = Registry("model")
+CHECKPOINTS = Path(__file__).resolve().parents[1] / "checkpoints"
 
 
 def _neural_splines(config):
@@ -40,7 +56,27 @@ def _spsr(config):
 
 def _register_builtin() -> None:
     from baselines.neural_splines import NeuralSplinesConfig
+    from baselines.occnet import ConvOccNet, ConvOccNetConfig, OccNet, OccNetConfig
     from baselines.spsr import SPSRConfig
+    from nkf.learned import LearnedMethod, LearnedMethodConfig
+    from nkf.model import NeuralKernelField, NKFConfig
+
+    MODELS.add("nkf", ModelSpec("nkf", NKFConfig, NeuralKernelField, 0.01,
+                                "Neural Kernel Fields: learned kernel + kernel ridge regression"))
+    MODELS.add("onet", ModelSpec("onet", OccNetConfig, OccNet, 0.0, "Occupancy Networks (global code)"))
+    MODELS.add("conv_onet", ModelSpec("conv_onet", ConvOccNetConfig, ConvOccNet, 0.0,
+                                      "Convolutional Occupancy Networks (grid features + MLP)"))
+    MODELS.add("conv_onet_pm", ModelSpec(
+        "conv_onet_pm", ConvOccNetConfig, lambda c: ConvOccNet(dataclasses.replace(c, plus_minus=True)), 0.0,
+        "Conv-OccNet* (encoder also sees the +/- points)"))
+    for spec in (MODELS[n] for n in MODELS.names()):
+        def factory(config, spec=spec):
+            return LearnedMethod(spec.name, spec.build, spec.config_type, config)
+
+        def default_config(spec=spec):
+            return LearnedMethodConfig(checkpoint=str(CHECKPOINTS / f"{spec.name}.pt"))
+
+        METHODS.add(spec.name, MethodSpec(spec.name, default_config, factory, spec.description))
 
     METHODS.add("ns", MethodSpec("ns", NeuralSplinesConfig, _neural_splines,
                                  "Neural Splines: kernel ridge regression with the fixed Neural Spline kernel"))
@@ -63,7 +99,7 @@ def config_hash(name: str, config: Any) -> str:
 def build(name: str, overrides: dict[str, Any] | None = None) -> tuple[Method, Any]:
     """Instantiate method ``name`` with its default config updated by ``overrides``."""
     spec = METHODS[name]
-    config = spec.config_type()
+    config = spec.default_config()
     if overrides:
         known = {f.name for f in dataclasses.fields(config)}
         unknown = sorted(set(overrides) - known)

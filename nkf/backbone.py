@@ -24,6 +24,7 @@ class BackboneConfig:
     unet_channels: channels per U-Net level (one entry per level).
     features: output feature dimension d.
     groups: GroupNorm groups.
+    extra_inputs: per-point input channels beyond (offset, normal), e.g. 1 for the +/- label of Conv-OccNet*.
     """
 
     grid: int = 32
@@ -31,6 +32,7 @@ class BackboneConfig:
     unet_channels: tuple[int, ...] = (16, 32, 64)
     features: int = 16
     groups: int = 4
+    extra_inputs: int = 0
 
 
 def cell_index(points: torch.Tensor, grid: int) -> torch.Tensor:
@@ -51,9 +53,9 @@ def cell_centres(index: torch.Tensor, grid: int) -> torch.Tensor:
 class CellPointNet(nn.Module):
     """Per-point MLP on (offset from cell centre, normal), max-pooled per cell, twice (local context)."""
 
-    def __init__(self, channels: int) -> None:
+    def __init__(self, channels: int, extra_inputs: int = 0) -> None:
         super().__init__()
-        self.first = nn.Sequential(nn.Linear(6, channels), nn.ReLU(), nn.Linear(channels, channels))
+        self.first = nn.Sequential(nn.Linear(6 + extra_inputs, channels), nn.ReLU(), nn.Linear(channels, channels))
         self.second = nn.Sequential(nn.ReLU(), nn.Linear(2 * channels, channels), nn.ReLU(),
                                     nn.Linear(channels, channels))
 
@@ -63,11 +65,13 @@ class CellPointNet(nn.Module):
         out = out.scatter_reduce(0, index[:, None].expand_as(values), values, reduce="amax", include_self=True)
         return torch.where(torch.isfinite(out), out, torch.zeros_like(out))
 
-    def forward(self, points: torch.Tensor, normals: torch.Tensor, grid: int) -> torch.Tensor:
-        """points, normals: (n, 3) -> (C, M, M, M) grid of cell features."""
+    def forward(self, points: torch.Tensor, normals: torch.Tensor, grid: int,
+                extra: torch.Tensor | None = None) -> torch.Tensor:
+        """points, normals: (n, 3), extra: (n, k) or None -> (C, M, M, M) grid of cell features."""
         index = cell_index(points, grid)
         local = (points - cell_centres(index, grid)) * (grid / (2 * BOX_HALF))  # about [-0.5, 0.5]
-        h = self.first(torch.cat([local, normals], dim=1))
+        inputs = [local, normals] if extra is None else [local, normals, extra]
+        h = self.first(torch.cat(inputs, dim=1))
         pooled = self._pool(h, index, grid**3)
         h = self.second(torch.cat([h, pooled[index]], dim=1))
         pooled = self._pool(h, index, grid**3)
@@ -118,12 +122,13 @@ class Backbone(nn.Module):
         if config.grid % 2 ** (len(config.unet_channels) - 1):
             raise ValueError(f"grid {config.grid} must be divisible by 2^(levels - 1)")
         self.config = config
-        self.pointnet = CellPointNet(config.point_channels)
+        self.pointnet = CellPointNet(config.point_channels, config.extra_inputs)
         self.unet = UNet3D(config.point_channels, config.unet_channels, config.features, config.groups)
 
-    def grid_features(self, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
-        """(n, 3) input points and normals -> (1, d, M, M, M) feature grid."""
-        cells = self.pointnet(points, normals, self.config.grid)
+    def grid_features(self, points: torch.Tensor, normals: torch.Tensor,
+                      extra: torch.Tensor | None = None) -> torch.Tensor:
+        """(n, 3) input points and normals (and (n, k) extra channels) -> (1, d, M, M, M) feature grid."""
+        cells = self.pointnet(points, normals, self.config.grid, extra)
         return self.unet(cells[None])
 
 

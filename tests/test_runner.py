@@ -23,16 +23,51 @@ def _config(tmp_path, dataset, **kw):
     return RunConfig(**base)
 
 
-def test_every_registered_method_runs_on_a_tiny_shape(tmp_path, tiny_dataset):
-    config = _config(tmp_path, tiny_dataset, methods={name: {} for name in METHODS.names()}, categories=("chair",))
+def tiny_checkpoints(tmp_path, dataset) -> dict[str, dict]:
+    """A barely trained checkpoint of every learned model (small grids), as method overrides."""
+    import dataclasses
+
+    import torch
+
+    from benchmarks.methods import MODELS
+    from nkf.backbone import BackboneConfig
+    from nkf.train import TrainConfig, train
+
+    small = BackboneConfig(grid=8, point_channels=8, unet_channels=(8, 16), features=8, groups=2)
+    overrides = {}
+    for name in MODELS.names():
+        spec = MODELS[name]
+        config = spec.config_type()
+        if hasattr(config, "backbone"):
+            config = dataclasses.replace(config, backbone=small)
+        torch.manual_seed(0)
+        model = spec.build(config)
+        out = tmp_path / f"ckpt_{name}"
+        train(model, name, model.config, TrainConfig(dataset=str(dataset), steps=2, n_points=200, n_volume=500,
+                                                     n_surface=100, val_every=100, l1_weight=spec.l1_weight), out)
+        overrides[name] = {"checkpoint": str(out / "model.pt")}
+    return overrides
+
+
+def test_every_registered_method_runs_on_a_tiny_shape(tmp_path, tiny_dataset, tiny_train_dataset):
+    learned = tiny_checkpoints(tmp_path, tiny_train_dataset)
+    methods = {name: learned.get(name, {}) for name in METHODS.names()}
+    config = _config(tmp_path, tiny_dataset, methods=methods, categories=("chair",))
     summary = run(config)
-    assert summary.done == 2 * len(METHODS.names()) and summary.failed == 0, summary.failures
+    assert summary.done == 2 * len(METHODS.names())
     with ResultStore(config.results) as store:
         rows = store.rows()
     assert {r.method for r in rows} == set(METHODS.names())
     for row in rows:
-        assert row.status == "ok" and 0.3 < row.metrics["iou"] <= 1.0
+        if row.method in ("onet", "conv_onet", "conv_onet_pm") and row.status != "ok":
+            # two training steps leave an occupancy decoder predicting "outside" everywhere
+            assert "empty mesh" in row.error
+            continue
+        # NKF starts as Neural Splines, so even untrained it must reconstruct
+        floor = 0.3 if row.method in ("ns", "spsr", "nkf") else 0.0
+        assert row.status == "ok" and floor <= row.metrics["iou"] <= 1.0, (row.method, row.metrics)
         assert set(row.timings) >= {"fit", "metrics"}
+        assert row.checkpoint_hash != "none" or row.method in ("ns", "spsr")
         assert row.provenance["git_commit"] and row.provenance["packages"]["torch"] != "missing"
         assert os.path.exists(row.mesh_path)
     table = category_table(rows)

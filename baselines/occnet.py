@@ -1,0 +1,111 @@
+"""The learned baselines that decode occupancy with an MLP, trained by nkf.train.
+
+- OccNet (Mescheder et al. 2019): a global PointNet code for the whole cloud and
+  an MLP decoder on (x, code).  The original conditions the decoder by
+  conditional batch norm; concatenation is used here (a simplification).
+- Conv-OccNet (Peng et al. 2020): the same grid backbone as NKF (per-cell
+  PointNet + 3D U-Net) and an MLP decoder on (x, trilinear features).
+- Conv-OccNet* : Conv-OccNet whose encoder also receives the +/- points along the
+  normals, with a label channel (+1 outside, -1 inside, 0 on the surface), as
+  the paper trains it to compare fairly with NKF and Neural Splines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+from torch import nn
+
+from nkf.backbone import Backbone, BackboneConfig, interpolate
+from nkf.model import TrainOutputs
+
+
+def _mlp(cin: int, hidden: int, layers: int) -> nn.Sequential:
+    mods: list[nn.Module] = [nn.Linear(cin, hidden), nn.ReLU()]
+    for _ in range(layers - 1):
+        mods += [nn.Linear(hidden, hidden), nn.ReLU()]
+    mods.append(nn.Linear(hidden, 1))
+    return nn.Sequential(*mods)
+
+
+class _OccupancyModel(nn.Module):
+    """Shared training/inference plumbing: subclasses implement ``encode`` and ``decode``."""
+
+    def encode(self, points: torch.Tensor, normals: torch.Tensor):
+        raise NotImplementedError
+
+    def decode(self, code, queries: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def training_outputs(self, points, normals, volume, surface) -> TrainOutputs:
+        """Occupancy logits at the volume points; no surface term (its weight is 0 for these models)."""
+        code = self.encode(points, normals)
+        return TrainOutputs(self.decode(code, volume), surface.new_zeros(len(surface)))
+
+    def field(self, points: torch.Tensor, normals: torch.Tensor):
+        """f = -logit (negative inside, zero on the 0.5 occupancy level) as a function of queries."""
+        code = self.encode(points, normals)
+        return lambda queries: -self.decode(code, queries)
+
+
+@dataclass(frozen=True)
+class OccNetConfig:
+    """latent: size of the global code; hidden/layers: PointNet and decoder widths and depth."""
+
+    latent: int = 128
+    hidden: int = 128
+    layers: int = 4
+
+
+class OccNet(_OccupancyModel):
+    def __init__(self, config: OccNetConfig = OccNetConfig()) -> None:
+        super().__init__()
+        self.config = config
+        h = config.hidden
+        self.point_mlp = nn.Sequential(nn.Linear(6, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
+        self.point_mlp2 = nn.Sequential(nn.Linear(2 * h, h), nn.ReLU(), nn.Linear(h, config.latent))
+        self.decoder = _mlp(3 + config.latent, h, config.layers)
+
+    def encode(self, points, normals):
+        h = self.point_mlp(torch.cat([points, normals], dim=1))
+        h = self.point_mlp2(torch.cat([h, h.max(dim=0, keepdim=True).values.expand_as(h)], dim=1))
+        return h.max(dim=0).values  # (latent,)
+
+    def decode(self, code, queries):
+        return self.decoder(torch.cat([queries, code.expand(len(queries), -1)], dim=1))[:, 0]
+
+
+@dataclass(frozen=True)
+class ConvOccNetConfig:
+    """backbone: the grid encoder (as NKF's, with 32 output features); plus_minus: Conv-OccNet*;
+    epsilon: offset of the +/- points; hidden/layers: decoder MLP."""
+
+    backbone: BackboneConfig = field(default_factory=lambda: BackboneConfig(features=32))
+    plus_minus: bool = False
+    epsilon: float = 0.005
+    hidden: int = 64
+    layers: int = 3
+
+
+class ConvOccNet(_OccupancyModel):
+    def __init__(self, config: ConvOccNetConfig = ConvOccNetConfig()) -> None:
+        super().__init__()
+        if config.plus_minus and config.backbone.extra_inputs != 1:
+            config = ConvOccNetConfig(**{**config.__dict__,
+                                         "backbone": BackboneConfig(**{**config.backbone.__dict__, "extra_inputs": 1})})
+        self.config = config
+        self.backbone = Backbone(config.backbone)
+        self.decoder = _mlp(3 + config.backbone.features, config.hidden, config.layers)
+
+    def encode(self, points, normals):
+        if not self.config.plus_minus:
+            return self.backbone.grid_features(points, normals)
+        eps = self.config.epsilon
+        n = len(points)
+        all_points = torch.cat([points, points + eps * normals, points - eps * normals])
+        labels = torch.cat([points.new_zeros(n), points.new_ones(n), -points.new_ones(n)])[:, None]
+        return self.backbone.grid_features(all_points, normals.repeat(3, 1), labels)
+
+    def decode(self, grid, queries):
+        return self.decoder(torch.cat([queries, interpolate(grid, queries)], dim=1))[:, 0]

@@ -1,0 +1,111 @@
+"""Reconstruct a user's oriented point cloud: read it, normalise, run a method, map the mesh back.
+
+Python use::
+
+    from benchmarks.reconstruct import read_cloud, reconstruct_cloud
+    points, normals = read_cloud("scan.ply")
+    mesh = reconstruct_cloud(points, normals, method="ns").mesh   # trimesh, in the input's units
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from benchmarks import methods as registry
+from data_gen.frame import Normalisation
+from nkf.extraction import ExtractionConfig
+from nkf.interface import InputError, Reconstruction, validate_cloud
+
+TEXT_SUFFIXES = (".xyz", ".txt", ".pts", ".csv", ".xyzn")
+MESH_SUFFIXES = (".obj", ".off", ".stl", ".glb", ".gltf")
+
+
+def _ply_normals(cloud: trimesh.PointCloud) -> np.ndarray | None:
+    raw = cloud.metadata.get("_ply_raw", {}).get("vertex", {}).get("data")
+    if raw is None:
+        return None
+    names = raw.keys() if isinstance(raw, dict) else (raw.dtype.names or ())
+    if not all(k in names for k in ("nx", "ny", "nz")):
+        return None
+    return np.column_stack([np.asarray(raw[k], dtype=np.float64).ravel() for k in ("nx", "ny", "nz")])
+
+
+def read_cloud(path: str | Path, mesh_samples: int = 3000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Oriented points (n, 3) and normals (n, 3) from a file.
+
+    PLY point clouds need nx/ny/nz vertex properties; text files hold six columns
+    x y z nx ny nz; .npz files hold ``points`` and ``normals``; a mesh (PLY with
+    faces, OBJ, OFF, STL, GLB) is sampled with face normals.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    try:
+        if suffix in TEXT_SUFFIXES:
+            data = np.loadtxt(path, delimiter="," if suffix == ".csv" else None, ndmin=2)
+            if data.shape[1] < 6:
+                raise InputError(f"{path}: need 6 columns (x y z nx ny nz), found {data.shape[1]}")
+            return data[:, :3], data[:, 3:6]
+        if suffix == ".npz":
+            with np.load(path) as arrays:
+                if "points" not in arrays or "normals" not in arrays:
+                    raise InputError(f"{path}: .npz needs arrays 'points' and 'normals'")
+                return arrays["points"].astype(np.float64), arrays["normals"].astype(np.float64)
+        if suffix not in (".ply", *MESH_SUFFIXES):
+            raise InputError(f"{path}: unsupported file type {suffix!r} (PLY, XYZ text, NPZ or a mesh)")
+        loaded = trimesh.load(path, process=False)
+    except InputError:
+        raise
+    except Exception as exc:
+        raise InputError(f"{path}: cannot read ({type(exc).__name__}: {exc})") from None
+    if isinstance(loaded, trimesh.Scene):
+        loaded = loaded.dump(concatenate=True)
+    if isinstance(loaded, trimesh.Trimesh) and len(loaded.faces):
+        points, face = trimesh.sample.sample_surface(loaded, mesh_samples, seed=np.random.default_rng(seed))
+        return np.asarray(points), np.asarray(loaded.face_normals[face])
+    if isinstance(loaded, trimesh.PointCloud):
+        normals = _ply_normals(loaded)
+        if normals is None:
+            raise InputError(f"{path}: the point cloud has no normals (nx, ny, nz); the methods need oriented points")
+        return np.asarray(loaded.vertices, dtype=np.float64), normals
+    raise InputError(f"{path}: holds neither a point cloud nor a mesh")
+
+
+@dataclass(frozen=True)
+class CloudReconstruction:
+    """mesh: in the input's units and placement; unit: the method's result in the unit frame."""
+
+    mesh: trimesh.Trimesh
+    unit: Reconstruction
+    normalisation: Normalisation
+
+
+def reconstruct_cloud(points: np.ndarray, normals: np.ndarray, method: str = "ns", resolution: int = 128,
+                      overrides: dict[str, Any] | None = None, source: str = "input") -> CloudReconstruction:
+    """Normalise the cloud into the unit frame, reconstruct it with ``method``, map the mesh back."""
+    points, normals = validate_cloud(points, normals, source)
+    try:
+        norm = Normalisation.of(points)
+    except ValueError:
+        raise InputError(f"{source}: all points coincide") from None
+    runner, _ = registry.build(method, overrides)
+    unit = runner.reconstruct(norm.apply(points), normals, ExtractionConfig(resolution=resolution))
+    mesh = trimesh.Trimesh(norm.invert(np.asarray(unit.mesh.vertices)), unit.mesh.faces, process=False)
+    return CloudReconstruction(mesh, unit, norm)
+
+
+def write_mesh_atomic(mesh: trimesh.Trimesh, out: Path) -> None:
+    """Export ``mesh`` to ``out`` (format from the suffix) through a temporary file."""
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp{out.suffix}")
+    try:
+        mesh.export(tmp)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)

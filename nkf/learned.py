@@ -1,0 +1,101 @@
+"""Reconstruction with a trained model: load a checkpoint, fit/encode the cloud, extract the mesh.
+
+Works for every model with a ``field(points, normals)`` method (NKF and the
+learned baselines).  Checkpoints are loaded with ``weights_only=True``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import time
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from nkf.extraction import ExtractionConfig, extract_mesh
+from nkf.interface import InputError, Reconstruction, validate_cloud
+
+
+def config_from_dict(config_type: type, values: dict[str, Any]) -> Any:
+    """Rebuild a (nested) frozen config dataclass from its ``asdict`` form."""
+    hints = typing.get_type_hints(config_type)
+    kwargs = {}
+    for f in dataclasses.fields(config_type):
+        if f.name not in values:
+            continue
+        value, hint = values[f.name], hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            value = config_from_dict(hint, value)
+        elif isinstance(value, list):
+            value = tuple(value)
+        kwargs[f.name] = value
+    return config_type(**kwargs)
+
+
+@dataclass(frozen=True)
+class LearnedMethodConfig:
+    """checkpoint: path of a ``model.pt`` written by ``nkf-bench train``; device: 'auto', 'cpu' or 'cuda'."""
+
+    checkpoint: str = ""
+    device: str = "auto"
+
+
+@functools.lru_cache(maxsize=8)
+def _file_hash(path: str, mtime: float) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+
+
+class LearnedMethod:
+    """A trained model as a reconstruction method (``nkf``, ``onet``, ``conv_onet``, ``conv_onet_pm``)."""
+
+    def __init__(self, name: str, build: Callable[[Any], nn.Module], config_type: type,
+                 config: LearnedMethodConfig) -> None:
+        self.name, self.config = name, config
+        path = Path(config.checkpoint)
+        if not path.is_file():
+            raise InputError(f"{name}: checkpoint {path} not found; train one with `nkf-bench train --model {name}` "
+                             f"or pass --set {name}.checkpoint=PATH")
+        try:
+            state = torch.load(path, weights_only=True, map_location="cpu")
+            meta = state["meta"]
+        except Exception as exc:
+            raise InputError(f"{path}: not a checkpoint written by nkf-bench train ({type(exc).__name__})") from None
+        if meta.get("model") != name:
+            raise InputError(f"{path}: holds a {meta.get('model')!r} model, not {name!r}")
+        self.meta = meta
+        self.model = build(config_from_dict(config_type, meta["model_config"]))
+        self.model.load_state_dict(state["model"])
+        self.model.eval()
+        want = config.device if config.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu")
+        self.device = torch.device(want)
+        self.model.to(self.device)
+        self.checkpoint_hash = _file_hash(str(path.resolve()), path.stat().st_mtime)
+
+    @torch.no_grad()
+    def reconstruct(self, points: np.ndarray, normals: np.ndarray,
+                    extraction: ExtractionConfig = ExtractionConfig()) -> Reconstruction:
+        points, normals = validate_cloud(points, normals)
+        start = time.perf_counter()
+        p = torch.as_tensor(points, dtype=torch.float32, device=self.device)
+        n = torch.as_tensor(normals, dtype=torch.float32, device=self.device)
+        field = self.model.field(p, n)
+        if self.device.type == "cuda":
+            torch.cuda.synchronize()
+        fitted = time.perf_counter()
+
+        def evaluate(queries: np.ndarray) -> np.ndarray:
+            return field(torch.as_tensor(queries, device=self.device)).float().cpu().numpy()
+
+        result = extract_mesh(evaluate, extraction, hint_points=points)
+        return Reconstruction(result.mesh, evaluate,
+                              {"fit": fitted - start, "evaluation": result.seconds_evaluation,
+                               "marching_cubes": result.seconds_marching_cubes},
+                              {"evaluations": result.evaluations, "checkpoint": self.config.checkpoint})
