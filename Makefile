@@ -21,7 +21,7 @@ RESULTS ?= results/demo
 demo: $(STAMP)
 	$(BIN)/nkf-bench datagen --preset smoke --out $(DATA)
 	$(BIN)/nkf-bench datagen preview --data $(DATA) --out $(DATA)/preview.png
-	$(BIN)/nkf-bench run --dataset $(DATA) --methods ns,spsr --split test --points 1000 --noise 0.0 \
+	$(BIN)/nkf-bench run --dataset $(DATA) --methods nkf,ns,spsr,conv_onet,onet --split test --points 1000 --noise 0.0 \
 		--experiment demo --results $(RESULTS)/results.sqlite --meshes-out $(RESULTS)/meshes
 	@echo "preview: $(DATA)/preview.png  results: $(RESULTS)/results.sqlite  meshes: $(RESULTS)/meshes"
 

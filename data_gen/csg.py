@@ -28,6 +28,18 @@ def box(size: Vec3, center: Vec3 = (0.0, 0.0, 0.0)) -> m3.Manifold:
     return m3.Manifold.cube(tuple(float(s) for s in size), True).translate(tuple(center))
 
 
+def box_between(x0: float, x1: float, y0: float, y1: float, z0: float, z1: float) -> m3.Manifold:
+    """Axis-aligned box from its extents along each axis."""
+    return box((x1 - x0, y1 - y0, z1 - z0), ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
+
+
+def trim_below(solid: m3.Manifold, y: float = 0.0) -> m3.Manifold:
+    """Cut away everything below height ``y`` (splayed legs and tilted rods dip under the floor)."""
+    if solid.bounding_box()[1] >= y:
+        return solid
+    return solid.trim_by_plane((0.0, 1.0, 0.0), y)
+
+
 def sphere(center: Vec3, radius: float, segments: int = 24) -> m3.Manifold:
     """Sphere of ``radius`` at ``center``."""
     return m3.Manifold.sphere(float(radius), segments).translate(tuple(center))

@@ -16,11 +16,6 @@ from data_gen.categories.registry import Shape, register
 EPS = 0.006  # overlap between touching parts so they fuse (bench length ~1-1.8 m)
 
 
-def _box(x0, x1, y0, y1, z0, z1):
-    """Box from its extents."""
-    return csg.box((x1 - x0, y1 - y0, z1 - z0), ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
-
-
 def _strip(p0, p1, width, thick, x):
     """Flat bar seen from the side: from p0 to p1 (each (z, y)), ``width`` across, ``thick`` along x.
 
@@ -31,13 +26,6 @@ def _strip(p0, p1, width, thick, x):
     n = np.array([-u[1], u[0]]) * width / 2
     a, b = p0 - u * width / 2, p1 + u * width / 2
     return csg.extrude_side(np.array([a + n, b + n, b - n, a - n]), thick).translate((x, 0.0, 0.0))
-
-
-def _on_floor(solid):
-    """Trim everything below y = 0 (bar ends run past the floor, splayed legs dip under it)."""
-    if solid.bounding_box()[1] >= 0.0:
-        return solid
-    return csg.difference(solid, [csg.box((100.0, 10.0, 100.0), (0.0, -5.0, 0.0))])
 
 
 def _frame_xs(length, inset, pairs):
@@ -51,7 +39,7 @@ def _seat_slats(rng, length, z0, z1, y_top, params):
     sw = (z1 - z0 - (n - 1) * gap) / n
     st = float(rng.uniform(0.022, 0.035))
     params.update(seat_slats=n)
-    return [_box(-length / 2, length / 2, y_top - st, y_top, z0 + k * (sw + gap), z0 + k * (sw + gap) + sw) for k in range(n)], st
+    return [csg.box_between(-length / 2, length / 2, y_top - st, y_top, z0 + k * (sw + gap), z0 + k * (sw + gap) + sw) for k in range(n)], st
 
 
 def _park(rng, params):
@@ -109,11 +97,11 @@ def _plank_top(rng, L, D, h, cleat_x, params):
     if rng.random() < 0.65:
         t = float(rng.uniform(0.04, 0.08))
         params["top"] = "plank"
-        return [_box(-L / 2, L / 2, h - t, h, -D / 2, D / 2)], t
+        return [csg.box_between(-L / 2, L / 2, h - t, h, -D / 2, D / 2)], t
     slats, st = _seat_slats(rng, L, -D / 2, D / 2, h, params)
     cleat = 0.04
     for x in (-cleat_x, cleat_x):
-        slats.append(_box(x - 0.035, x + 0.035, h - st - cleat, h - st + EPS, -D / 2 + 0.01, D / 2 - 0.01))
+        slats.append(csg.box_between(x - 0.035, x + 0.035, h - st - cleat, h - st + EPS, -D / 2 + 0.01, D / 2 - 0.01))
     params["top"] = "slatted"
     return slats, st + cleat
 
@@ -155,7 +143,7 @@ def _backless(rng, params):
         if arch:
             ys = max(ys, rc + 0.04)  # a shelf goes above the arch
         for sx in (-1, 1):
-            slab = _box(sx * xe - pt / 2, sx * xe + pt / 2, 0.0, under, -D / 2 + 0.01, D / 2 - 0.01)
+            slab = csg.box_between(sx * xe - pt / 2, sx * xe + pt / 2, 0.0, under, -D / 2 + 0.01, D / 2 - 0.01)
             if arch:
                 # arched opening at the foot of the slab: a cylinder along x
                 slab = csg.difference(slab, [csg.rod((sx * xe - 0.1, 0.0, 0.0), (sx * xe + 0.1, 0.0, 0.0), rc, segments=24)])
@@ -167,14 +155,14 @@ def _backless(rng, params):
         pw = float(rng.uniform(0.05, 0.08))
         for sx in (-1, 1):
             x = sx * xe
-            parts.append(_box(x - pw / 2, x + pw / 2, 0.0, under, -pw / 2, pw / 2))
-            parts.append(_box(x - pw / 2, x + pw / 2, 0.0, 0.05, -D / 2 + 0.01, D / 2 - 0.01))
-            parts.append(_box(x - pw / 2, x + pw / 2, under - 0.04, under, -D / 2 + 0.03, D / 2 - 0.03))
+            parts.append(csg.box_between(x - pw / 2, x + pw / 2, 0.0, under, -pw / 2, pw / 2))
+            parts.append(csg.box_between(x - pw / 2, x + pw / 2, 0.0, 0.05, -D / 2 + 0.01, D / 2 - 0.01))
+            parts.append(csg.box_between(x - pw / 2, x + pw / 2, under - 0.04, under, -D / 2 + 0.03, D / 2 - 0.03))
         ys = float(rng.uniform(0.12, 0.25))
-        parts.append(_box(-xe, xe, ys - 0.025, ys + 0.025, -0.015, 0.015))
+        parts.append(csg.box_between(-xe, xe, ys - 0.025, ys + 0.025, -0.015, 0.015))
         shelf_x = xe
     if shelf:
-        parts.append(_box(-shelf_x, shelf_x, ys - 0.015, ys + 0.015, -D / 2 + 0.035, D / 2 - 0.035))
+        parts.append(csg.box_between(-shelf_x, shelf_x, ys - 0.015, ys + 0.015, -D / 2 + 0.035, D / 2 - 0.035))
     params.update(length=round(L, 3), legs=legs, shelf=shelf)
     return parts
 
@@ -188,7 +176,7 @@ def _picnic(rng, params):
     gap = float(rng.uniform(0.01, 0.02))
     pt = float(rng.uniform(0.03, 0.045))
     D = n * pw + (n - 1) * gap
-    parts = [_box(-L / 2, L / 2, h - pt, h, -D / 2 + k * (pw + gap), -D / 2 + k * (pw + gap) + pw) for k in range(n)]
+    parts = [csg.box_between(-L / 2, L / 2, h - pt, h, -D / 2 + k * (pw + gap), -D / 2 + k * (pw + gap) + pw) for k in range(n)]
     lw, lt = float(rng.uniform(0.06, 0.09)), float(rng.uniform(0.035, 0.05))
     spread = float(rng.uniform(0.5, 0.8)) * D + 0.1
     pairs = 3 if L > 1.7 else 2
@@ -206,7 +194,7 @@ def _picnic(rng, params):
         parts += bars  # trimmed at the floor at the end
     # a longitudinal stretcher resting on the braces ties the A-frames together
     xs = _frame_xs(L, inset, pairs)
-    parts.append(_box(xs[0] - 0.05, xs[-1] + 0.05, yb, yb + lw * 0.35 + 0.04, -0.025, 0.025))
+    parts.append(csg.box_between(xs[0] - 0.05, xs[-1] + 0.05, yb, yb + lw * 0.35 + 0.04, -0.025, 0.025))
     params.update(length=round(L, 3), planks=n, leg_pairs=pairs)
     return parts
 
@@ -221,7 +209,7 @@ def _storage(rng, params):
     lid = float(rng.uniform(0.025, 0.045))
     over = float(rng.uniform(0.01, 0.03))
     y0, y1 = bh, h - lid
-    parts = [_box(-L / 2, L / 2, y0, y1 + EPS, -D / 2, D / 2), _box(-L / 2 - over, L / 2 + over, y1, h, -D / 2 - over, D / 2 + over)]
+    parts = [csg.box_between(-L / 2, L / 2, y0, y1 + EPS, -D / 2, D / 2), csg.box_between(-L / 2 - over, L / 2 + over, y1, h, -D / 2 - over, D / 2 + over)]
     front = str(rng.choice(["panels", "drawers", "cubbies"]))
     n = int(rng.integers(2, 4)) if L < 1.3 else int(rng.integers(3, 5))
     margin = 0.03
@@ -229,16 +217,16 @@ def _storage(rng, params):
     cx = [-L / 2 + margin + cw / 2 + k * (cw + 0.025) for k in range(n)]
     fy0, fy1 = y0 + 0.04, y1 - 0.03
     if front == "cubbies":
-        cut = [_box(x - cw / 2, x + cw / 2, fy0, fy1, -D / 2 + 0.03, D / 2 + 0.1) for x in cx]
+        cut = [csg.box_between(x - cw / 2, x + cw / 2, fy0, fy1, -D / 2 + 0.03, D / 2 + 0.1) for x in cx]
         parts[0] = csg.difference(parts[0], cut)
     else:
         for x in cx:
             # raised front: a thin plate proud of the chest face
-            parts.append(_box(x - cw / 2, x + cw / 2, fy0, fy1, D / 2 - EPS, D / 2 + 0.012))
+            parts.append(csg.box_between(x - cw / 2, x + cw / 2, fy0, fy1, D / 2 - EPS, D / 2 + 0.012))
             if front == "drawers":
                 parts.append(csg.sphere((x, (fy0 + fy1) / 2, D / 2 + 0.02), 0.018, segments=12))
     if base == "plinth":
-        parts.append(_box(-L / 2 + 0.03, L / 2 - 0.03, 0.0, bh + EPS, -D / 2 + 0.03, D / 2 - 0.03))
+        parts.append(csg.box_between(-L / 2 + 0.03, L / 2 - 0.03, 0.0, bh + EPS, -D / 2 + 0.03, D / 2 - 0.03))
     elif base == "feet":
         fr = float(rng.uniform(0.025, 0.04))
         for sx in (-1, 1):
@@ -249,7 +237,7 @@ def _storage(rng, params):
     top = h
     if rng.random() < 0.4:
         ct = float(rng.uniform(0.04, 0.08))
-        parts.append(_box(-L / 2 + 0.01, L / 2 - 0.01, h - EPS, h + ct, -D / 2 + 0.02, D / 2))
+        parts.append(csg.box_between(-L / 2 + 0.01, L / 2 - 0.01, h - EPS, h + ct, -D / 2 + 0.02, D / 2))
         top = h + ct
         params["cushion"] = True
     if back != "none":
@@ -257,21 +245,21 @@ def _storage(rng, params):
         bt = 0.03
         zb = -D / 2 - over + bt / 2
         if back == "panel":
-            parts.append(_box(-L / 2 - over, L / 2 + over, y1, top + bk, zb - bt / 2, zb + bt / 2))
+            parts.append(csg.box_between(-L / 2 - over, L / 2 + over, y1, top + bk, zb - bt / 2, zb + bt / 2))
         else:
             pw = 0.05
             for sx in (-1, 1):
-                parts.append(_box(sx * (L / 2 + over) - pw / 2, sx * (L / 2 + over) + pw / 2, y1, top + bk, zb - 0.025, zb + 0.025))
-            parts.append(_box(-L / 2 - over, L / 2 + over, top + bk - 0.07, top + bk, zb - 0.02, zb + 0.02))
+                parts.append(csg.box_between(sx * (L / 2 + over) - pw / 2, sx * (L / 2 + over) + pw / 2, y1, top + bk, zb - 0.025, zb + 0.025))
+            parts.append(csg.box_between(-L / 2 - over, L / 2 + over, top + bk - 0.07, top + bk, zb - 0.02, zb + 0.02))
             k = int(rng.integers(4, 10))
             for x in np.linspace(-L / 2 - over + pw, L / 2 + over - pw, k + 2)[1:-1]:
-                parts.append(_box(float(x) - 0.02, float(x) + 0.02, top - 0.01, top + bk - 0.06, zb - 0.012, zb + 0.012))
+                parts.append(csg.box_between(float(x) - 0.02, float(x) + 0.02, top - 0.01, top + bk - 0.06, zb - 0.012, zb + 0.012))
             params["back_slats"] = k
         if arms:
             ah = float(rng.uniform(0.15, 0.25))
             for sx in (-1, 1):
                 x = sx * (L / 2 + over - 0.02)
-                parts.append(_box(x - 0.02, x + 0.02, y1, top + ah, zb, D / 2 + over))
+                parts.append(csg.box_between(x - 0.02, x + 0.02, y1, top + ah, zb, D / 2 + over))
     params.update(length=round(L, 3), base=base, front=front, compartments=n, back=back, arms=arms)
     return parts
 
@@ -282,4 +270,4 @@ def generate(rng: np.random.Generator) -> Shape:
     style = str(rng.choice(["park", "backless", "picnic", "storage"], p=[0.3, 0.3, 0.2, 0.2]))
     params: dict = {"style": style}
     parts = {"park": _park, "backless": _backless, "picnic": _picnic, "storage": _storage}[style](rng, params)
-    return Shape(_on_floor(csg.union(parts)), params)
+    return Shape(csg.trim_below(csg.union(parts)), params)

@@ -26,19 +26,6 @@ KINDS = {
 }
 
 
-def _on_floor(solid):
-    """Trim anything below y = 0 (the rim of a splayed round leg dips under the floor), so feet stand flat."""
-    if solid.bounding_box()[1] >= 0.0:
-        return solid
-    return csg.difference(solid, [csg.box((100.0, 10.0, 100.0), (0.0, -5.0, 0.0))])
-
-
-
-def _box(x0, x1, y0, y1, z0, z1):
-    """Box from its extents."""
-    return csg.box((x1 - x0, y1 - y0, z1 - z0), ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
-
-
 def _stack(kinds, heights, x0, x1, y0, y1):
     """Cells (x0, x1, y0, y1, kind) stacked bottom-to-top in one column, heights as fractions."""
     hs = np.asarray(heights, float)
@@ -142,11 +129,11 @@ def _fronts(rng, cells, z_face, size, params):
         if kind == "open":
             continue
         a0, a1, b0, b1 = x0 + gap / 2, x1 - gap / 2, y0 + gap / 2, y1 - gap / 2
-        plate = _box(a0, a1, b0, b1, z_face - EPS, zf)
+        plate = csg.box_between(a0, a1, b0, b1, z_face - EPS, zf)
         border = min(0.06, 0.18 * min(a1 - a0, b1 - b0))
         if shaker and kind == "door" and border > 0.03:
             # shaker door: a shallow recessed panel inside a frame
-            plate = csg.difference(plate, [_box(a0 + border, a1 - border, b0 + border, b1 - border, zf - pt * 0.5, zf + 0.01)])
+            plate = csg.difference(plate, [csg.box_between(a0 + border, a1 - border, b0 + border, b1 - border, zf - pt * 0.5, zf + 0.01)])
         plates.append(plate)
         cx, cy = (a0 + a1) / 2, (b0 + b1) / 2
         if kind == "door":
@@ -171,7 +158,7 @@ def _fronts(rng, cells, z_face, size, params):
             else:
                 # lip pull: a thin strip along the drawer's top edge
                 lh = max(0.012, 0.008 * size)
-                parts.append(_box(cx - hl / 2, cx + hl / 2, b1 - lh - 0.005, b1 - 0.005, zf - EPS, zf + 0.02))
+                parts.append(csg.box_between(cx - hl / 2, cx + hl / 2, b1 - lh - 0.005, b1 - 0.005, zf - EPS, zf + 0.02))
     params.update(handles=handle if plates else "none", shaker=shaker and bool(plates))
     return plates + parts
 
@@ -186,7 +173,7 @@ def _base(rng, kind, W, D, params):
     if base == "plinth":
         bh = float(rng.uniform(0.05, 0.11))
         inset = float(rng.uniform(0.015, 0.05))
-        parts.append(_box(-W / 2 + inset, W / 2 - inset, 0.0, bh + EPS, -D / 2 + inset, D / 2 - inset))
+        parts.append(csg.box_between(-W / 2 + inset, W / 2 - inset, 0.0, bh + EPS, -D / 2 + inset, D / 2 - inset))
     elif base == "legs":
         bh = float(rng.uniform(0.1, 0.25))
         r = float(rng.uniform(0.015, 0.025))
@@ -222,17 +209,17 @@ def generate(rng: np.random.Generator) -> Shape:
     over = float(rng.uniform(0.0, 0.03)) if top_t else 0.0
     y1 = H - top_t
     wt = max(0.018, 0.01 * size)  # carcass wall / shelf thickness
-    carcass = _box(-W / 2, W / 2, y0, y1 + (EPS if top_t else 0.0), -D / 2, D / 2)
+    carcass = csg.box_between(-W / 2, W / 2, y0, y1 + (EPS if top_t else 0.0), -D / 2, D / 2)
     cells = _layout(rng, kind, -W / 2 + wt, W / 2 - wt, y0 + wt, y1 - wt, params)
     # open cells are cut out of the carcass (leaving the back panel and dividers)
     cuts = [
-        _box(x0 + wt / 2, x1 - wt / 2, c0 + wt / 2, c1 - wt / 2, -D / 2 + wt, D / 2 + 0.1)
+        csg.box_between(x0 + wt / 2, x1 - wt / 2, c0 + wt / 2, c1 - wt / 2, -D / 2 + wt, D / 2 + 0.1)
         for x0, x1, c0, c1, k in cells if k == "open"
     ]
     parts = [csg.difference(carcass, cuts) if cuts else carcass]
     parts += _fronts(rng, cells, D / 2, size, params)
     if top_t:
-        parts.append(_box(-W / 2 - over, W / 2 + over, y1, H, -D / 2 - min(over, 0.01), D / 2 + over + 0.012))
+        parts.append(csg.box_between(-W / 2 - over, W / 2 + over, y1, H, -D / 2 - min(over, 0.01), D / 2 + over + 0.012))
     parts += base_parts
     params.update(top_overhang=round(over, 3))
-    return Shape(_on_floor(csg.union(parts)), params)
+    return Shape(csg.trim_below(csg.union(parts)), params)

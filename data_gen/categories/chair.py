@@ -17,14 +17,6 @@ from data_gen.categories.registry import Shape, register
 # that manifold3d fuses the parts into one body instead of leaving touching faces.
 EPS = 0.006
 
-def _on_floor(solid):
-    """Trim anything below y = 0 (the rim of a splayed round leg dips under the floor), so feet stand flat."""
-    if solid.bounding_box()[1] >= 0.0:
-        return solid
-    return csg.difference(solid, [csg.box((100.0, 10.0, 100.0), (0.0, -5.0, 0.0))])
-
-
-
 def _tilt_back(solid, degrees: float, pivot_y: float, pivot_z: float):
     """Recline ``solid`` by ``degrees`` about the x-axis through (pivot_y, pivot_z).
 
@@ -266,7 +258,7 @@ def generate(rng: np.random.Generator) -> Shape:
                 parts.append(csg.box((aw, ah + t * 0.8, 0.05), (x, h - t * 0.8 + (ah + t * 0.8) / 2, -0.03)))
                 parts.append(csg.box((aw + 0.025, 0.028, pad_l), (x, h + ah, -0.03)))
         params["arms"] = arms
-        return Shape(_on_floor(csg.union(parts)), params)
+        return Shape(csg.trim_below(csg.union(parts)), params)
 
     if base == "four_legs":
         legs, xb, zb, post, round_posts = _four_legs(rng, w, d, h, t, params)
@@ -293,4 +285,4 @@ def generate(rng: np.random.Generator) -> Shape:
             bar_len = z_front + 0.04 - z_rear
             parts.append(csg.box((2.6 * ar, 0.028, bar_len), (x, h + ah, z_rear + bar_len / 2)))
     params["arms"] = arms
-    return Shape(_on_floor(csg.union(parts)), params)
+    return Shape(csg.trim_below(csg.union(parts)), params)

@@ -42,11 +42,6 @@ def _rounded_box(x0, x1, y0, y1, z0, z1, r, bottom=True):
     return side ^ front
 
 
-def _box(x0, x1, y0, y1, z0, z1):
-    """Box from its extents (saves writing centre + size everywhere)."""
-    return csg.box((x1 - x0, y1 - y0, z1 - z0), ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
-
-
 def _cushions(x0, x1, z0, z1, y0, y1, n, along_x, gap, r, bottom=False):
     """``n`` cushions side by side filling the rectangle, split along x or z, with grooves between."""
     out = []
@@ -64,24 +59,24 @@ def _cushions(x0, x1, z0, z1, y0, y1, n, along_x, gap, r, bottom=False):
 def _arm(style, x0, x1, y0, y1, z0, z1, outward):
     """Arm block; a rolled arm gets a horizontal roll along z that bulges ``outward`` (+-1 in x)."""
     if style == "square":
-        return _box(x0, x1, y0, y1, z0, z1)
+        return csg.box_between(x0, x1, y0, y1, z0, z1)
     r = 0.55 * (x1 - x0)
     xc = (x0 + x1) / 2 + outward * 0.25 * (x1 - x0)
     roll = csg.rod((xc, y1 - r, z0), (xc, y1 - r, z1), r, segments=20)
-    return csg.union([_box(x0, x1, y0, y1 - r + EPS, z0, z1), roll])
+    return csg.union([csg.box_between(x0, x1, y0, y1 - r + EPS, z0, z1), roll])
 
 
 def _back(x0, x1, y0, y1, z0, z1, top, along_x=True):
     """Back frame; a rounded top is a hull with a horizontal rod along the top edge."""
     if top == "square":
-        return _box(x0, x1, y0, y1, z0, z1)
+        return csg.box_between(x0, x1, y0, y1, z0, z1)
     if along_x:
         r = (z1 - z0) / 2
         rod = csg.rod((x0, y1 - r, (z0 + z1) / 2), (x1, y1 - r, (z0 + z1) / 2), r, segments=20)
     else:
         r = (x1 - x0) / 2
         rod = csg.rod(((x0 + x1) / 2, y1 - r, z0), ((x0 + x1) / 2, y1 - r, z1), r, segments=20)
-    return csg.hull([_box(x0, x1, y0, y1 - r, z0, z1), rod])
+    return csg.hull([csg.box_between(x0, x1, y0, y1 - r, z0, z1), rod])
 
 
 def _legs(rng, rects, leg_h, params):
@@ -102,7 +97,7 @@ def _legs(rng, rects, leg_h, params):
                 if style == "round":
                     out.append(csg.rod((x, 0.0, z), (x, leg_h + EPS, z), r * 0.7, r, segments=16))
                 else:
-                    out.append(_box(x - r, x + r, 0.0, leg_h + EPS, z - r, z + r))
+                    out.append(csg.box_between(x - r, x + r, 0.0, leg_h + EPS, z - r, z + r))
     params["leg_style"] = style
     return out
 
@@ -151,7 +146,7 @@ def generate(rng: np.random.Generator) -> Shape:
 
     parts = []
     frames = [(xl, xr, z_back, z_front)]  # frame rectangles (x0, x1, z0, z1), for base and legs
-    parts.append(_box(xl, xr, y_floor, seat_y, z_back, z_front))
+    parts.append(csg.box_between(xl, xr, y_floor, seat_y, z_back, z_front))
     parts.append(_back(xl, xr, y_floor, back_top, z_back, z_seat0, "square" if back_style == "cushions" else back_style[6:]))
     seat_cushions = _cushions(ux0, ux1, z_seat0 - EPS, z_front + 0.015, seat_y - EPS, seat_top, n_seat, True, gap, rr)
 
@@ -172,7 +167,7 @@ def generate(rng: np.random.Generator) -> Shape:
         zc = z_back + chaise_len
         cx0, cx1 = (sx1 - (sx1 - sx0) / n, xr) if side > 0 else (xl, sx0 + (sx1 - sx0) / n)
         frames.append((cx0, cx1, z_front - EPS, zc))
-        parts.append(_box(cx0, cx1, y_floor, seat_y, z_front - EPS, zc))
+        parts.append(csg.box_between(cx0, cx1, y_floor, seat_y, z_front - EPS, zc))
         ex0, ex1 = (cx0 + gap / 2, ux1) if side > 0 else (ux0, cx1 - gap / 2)
         if n_seat == n:
             # the chaise cushion replaces that seat's cushion (one long cushion)
@@ -194,7 +189,7 @@ def generate(rng: np.random.Generator) -> Shape:
         xo = xr if side > 0 else xl
         rx0, rx1 = sorted((xo, xo - side * D))
         frames.append((rx0, rx1, z_front - EPS, zc))
-        parts.append(_box(rx0, rx1, y_floor, seat_y, z_front - EPS, zc))
+        parts.append(csg.box_between(rx0, rx1, y_floor, seat_y, z_front - EPS, zc))
         bx0, bx1 = sorted((xo, xo - side * bt))
         side_style = "square" if back_style == "cushions" else back_style[6:]
         parts.append(_back(bx0, bx1, y_floor, back_top, z_back, zc - (aw if aw else 0.0) + EPS, side_style, along_x=False))
@@ -230,6 +225,6 @@ def generate(rng: np.random.Generator) -> Shape:
         inset = float(rng.uniform(0.03, 0.08))
         for k, (x0, x1, z0, z1) in enumerate(frames):
             z0 = z0 + inset if k == 0 else z_back + inset  # extra sections' plinths run under the main one
-            parts.append(_box(x0 + inset, x1 - inset, 0.0, leg_h + EPS, z0, z1 - inset))
+            parts.append(csg.box_between(x0 + inset, x1 - inset, 0.0, leg_h + EPS, z0, z1 - inset))
     params.update(width=round(W, 3), chaise_length=round(chaise_len, 3))
     return Shape(csg.union(parts), params)

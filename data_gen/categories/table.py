@@ -23,19 +23,6 @@ KINDS = {
 }
 
 
-def _on_floor(solid):
-    """Trim anything below y = 0 (the rim of a splayed round leg dips under the floor), so feet stand flat."""
-    if solid.bounding_box()[1] >= 0.0:
-        return solid
-    return csg.difference(solid, [csg.box((100.0, 10.0, 100.0), (0.0, -5.0, 0.0))])
-
-
-
-def _box(x0, x1, y0, y1, z0, z1):
-    """Box from its extents."""
-    return csg.box((x1 - x0, y1 - y0, z1 - z0), ((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
-
-
 def _top(shape, L, W, t, h, corner):
     """Table top of thickness t whose upper face is at y = h.
 
@@ -46,7 +33,7 @@ def _top(shape, L, W, t, h, corner):
         disc = csg.rod((0.0, h - t, 0.0), (0.0, h, 0.0), L / 2, segments=48)
         return disc.scale((1.0, 1.0, W / L)) if shape == "oval" else disc
     if corner <= 0:
-        return _box(-L / 2, L / 2, h - t, h, -W / 2, W / 2)
+        return csg.box_between(-L / 2, L / 2, h - t, h, -W / 2, W / 2)
     return csg.hull([
         csg.rod((sx * (L / 2 - corner), h - t, sz * (W / 2 - corner)), (sx * (L / 2 - corner), h, sz * (W / 2 - corner)), corner, segments=12)
         for sx in (-1, 1)
@@ -80,9 +67,9 @@ def _four_legs(rng, shape, L, W, t, h, params):
         at = 0.02
         xl, zl = L / 2 - inset, W / 2 - inset
         for sz in (-1, 1):
-            parts.append(_box(-xl, xl, under - ah - EPS, under, sz * zl - at / 2, sz * zl + at / 2))
+            parts.append(csg.box_between(-xl, xl, under - ah - EPS, under, sz * zl - at / 2, sz * zl + at / 2))
         for sx in (-1, 1):
-            parts.append(_box(sx * xl - at / 2, sx * xl + at / 2, under - ah - EPS, under, -zl, zl))
+            parts.append(csg.box_between(sx * xl - at / 2, sx * xl + at / 2, under - ah - EPS, under, -zl, zl))
     axes = []
     for x, z in spots:
         d = np.array([x, z]) / max(np.hypot(x, z), 1e-9)  # splay outward along the diagonal
@@ -110,7 +97,7 @@ def _four_legs(rng, shape, L, W, t, h, params):
             xs = max(abs(p[0]) for p in pts)
             zs = max(abs(p[2]) for p in pts)
             st = max(0.018, 0.02 * scale)
-            parts.append(_box(-xs, xs, ys - st / 2, ys + st / 2, -zs, zs))
+            parts.append(csg.box_between(-xs, xs, ys - st / 2, ys + st / 2, -zs, zs))
     params.update(leg_style=style, leg_section="square" if square else "round", apron=apron, lower=lower)
     return parts
 
@@ -150,8 +137,8 @@ def _pedestal(rng, shape, L, W, t, h, params):
             for k in range(n_feet):
                 ang = 360.0 * k / n_feet if long_top else 45.0 + 360.0 * k / n_feet  # 0 deg points along +z
                 foot_arm = csg.hull([
-                    _box(-0.035, 0.035, 0.0, 0.07, -0.035, 0.035),
-                    _box(-0.02, 0.02, 0.0, 0.03, reach - 0.04, reach),
+                    csg.box_between(-0.035, 0.035, 0.0, 0.07, -0.035, 0.035),
+                    csg.box_between(-0.02, 0.02, 0.0, 0.03, reach - 0.04, reach),
                 ])
                 parts.append(csg.rotate_y(foot_arm, ang).translate((x, 0.0, 0.0)))
             y0 = 0.03
@@ -162,7 +149,7 @@ def _pedestal(rng, shape, L, W, t, h, params):
         parts.append(csg.rod((xs[0], ys, 0.0), (xs[1], ys, 0.0), max(0.02, r * 0.5), segments=16))
     # a cleat under the top spreads the load (and gives the column a firm joint)
     parts.append(csg.rod((0.0, under - 0.03, 0.0), (0.0, under, 0.0), min(W, L) * 0.25, segments=24) if not long_top
-                 else _box(xs[0] - 0.08, xs[1] + 0.08, under - 0.03, under, -0.05, 0.05))
+                 else csg.box_between(xs[0] - 0.08, xs[1] + 0.08, under - 0.03, under, -0.05, 0.05))
     params.update(pedestals=len(xs), foot=foot, feet=n_feet if foot == "cross" else 0)
     return parts
 
@@ -179,14 +166,14 @@ def _trestle(rng, L, W, t, h, params):
         x = sx * xe
         if double:
             for z in (-W * 0.25, W * 0.25):
-                parts.append(_box(x - pw / 2, x + pw / 2, 0.0, under, z - pw / 2, z + pw / 2))
+                parts.append(csg.box_between(x - pw / 2, x + pw / 2, 0.0, under, z - pw / 2, z + pw / 2))
         else:
-            parts.append(_box(x - pw / 2, x + pw / 2, 0.0, under, -pw / 1.3, pw / 1.3))
-        parts.append(_box(x - pw / 2 - 0.01, x + pw / 2 + 0.01, 0.0, 0.06, -fz, fz))
-        parts.append(_box(x - pw / 2, x + pw / 2, under - 0.05, under, -fz + 0.03, fz - 0.03))
+            parts.append(csg.box_between(x - pw / 2, x + pw / 2, 0.0, under, -pw / 1.3, pw / 1.3))
+        parts.append(csg.box_between(x - pw / 2 - 0.01, x + pw / 2 + 0.01, 0.0, 0.06, -fz, fz))
+        parts.append(csg.box_between(x - pw / 2, x + pw / 2, under - 0.05, under, -fz + 0.03, fz - 0.03))
     ys = float(rng.uniform(0.2, 0.45)) * h
     for z in ((-W * 0.25, W * 0.25) if double else (0.0,)):  # one stretcher through each post line
-        parts.append(_box(-xe, xe, ys - 0.04, ys + 0.04, z - 0.02, z + 0.02))
+        parts.append(csg.box_between(-xe, xe, ys - 0.04, ys + 0.04, z - 0.02, z + 0.02))
     params.update(double_posts=double)
     return parts
 
@@ -196,11 +183,11 @@ def _slab_ends(rng, L, W, t, h, params):
     pt = float(rng.uniform(0.03, 0.06))
     xe = L / 2 - (float(rng.uniform(0.0, 0.1)) if rng.random() < 0.6 else 0.0) - pt / 2
     under = h - t + EPS
-    parts = [_box(sx * xe - pt / 2, sx * xe + pt / 2, 0.0, under, -W / 2 + 0.02, W / 2 - 0.02) for sx in (-1, 1)]
+    parts = [csg.box_between(sx * xe - pt / 2, sx * xe + pt / 2, 0.0, under, -W / 2 + 0.02, W / 2 - 0.02) for sx in (-1, 1)]
     shelf = bool(rng.random() < 0.4)
     if shelf:
         ys = float(rng.uniform(0.1, 0.3)) * h
-        parts.append(_box(-xe, xe, ys - 0.012, ys + 0.012, -W / 2 + 0.04, W / 2 - 0.04))
+        parts.append(csg.box_between(-xe, xe, ys - 0.012, ys + 0.012, -W / 2 + 0.04, W / 2 - 0.04))
     params.update(shelf=shelf)
     return parts
 
@@ -241,4 +228,4 @@ def generate(rng: np.random.Generator) -> Shape:
         parts = (_trestle if base == "trestle" else _slab_ends)(rng, L, W, t, h, params)
     parts.append(_top(shape, L, W, t, h, corner))
     params["base"] = base
-    return Shape(_on_floor(csg.union(parts)), params)
+    return Shape(csg.trim_below(csg.union(parts)), params)
