@@ -1,8 +1,10 @@
 """The learned baselines that decode occupancy with an MLP, trained by nkf.train.
 
 - OccNet (Mescheder et al. 2019): a global PointNet code for the whole cloud and
-  an MLP decoder on (x, code).  The original conditions the decoder by
-  conditional batch norm; concatenation is used here (a simplification).
+  a residual MLP decoder on x to which the code is added before every block.
+  The original conditions by conditional batch norm; the additive form is the
+  one ConvONet's decoders use.  (A plain MLP on the concatenation [x, code]
+  stayed at the occupancy prior for 1000 steps.)
 - Conv-OccNet (Peng et al. 2020): the same grid backbone as NKF (per-cell
   PointNet + 3D U-Net) and an MLP decoder on (x, trilinear features).
 - Conv-OccNet* : Conv-OccNet whose encoder also receives the +/- points along the
@@ -58,6 +60,15 @@ class OccNetConfig:
     layers: int = 4
 
 
+class _ResidualBlock(nn.Module):
+    def __init__(self, width: int) -> None:
+        super().__init__()
+        self.fc1, self.fc2 = nn.Linear(width, width), nn.Linear(width, width)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.fc2(torch.relu(self.fc1(torch.relu(x))))
+
+
 class OccNet(_OccupancyModel):
     def __init__(self, config: OccNetConfig = OccNetConfig()) -> None:
         super().__init__()
@@ -65,7 +76,10 @@ class OccNet(_OccupancyModel):
         h = config.hidden
         self.point_mlp = nn.Sequential(nn.Linear(6, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU())
         self.point_mlp2 = nn.Sequential(nn.Linear(2 * h, h), nn.ReLU(), nn.Linear(h, config.latent))
-        self.decoder = _mlp(3 + config.latent, h, config.layers)
+        self.fc_point = nn.Linear(3, h)
+        self.fc_code = nn.ModuleList(nn.Linear(config.latent, h) for _ in range(config.layers))
+        self.blocks = nn.ModuleList(_ResidualBlock(h) for _ in range(config.layers))
+        self.fc_out = nn.Linear(h, 1)
 
     def encode(self, points, normals):
         h = self.point_mlp(torch.cat([points, normals], dim=1))
@@ -73,7 +87,10 @@ class OccNet(_OccupancyModel):
         return h.max(dim=0).values  # (latent,)
 
     def decode(self, code, queries):
-        return self.decoder(torch.cat([queries, code.expand(len(queries), -1)], dim=1))[:, 0]
+        h = self.fc_point(queries)
+        for fc_code, block in zip(self.fc_code, self.blocks):
+            h = block(h + fc_code(code))
+        return self.fc_out(torch.relu(h))[:, 0]
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,9 @@ with volume occupancy (half uniform, half near-surface points) and, with
 
 Checkpoints hold everything needed to resume after a kill (model, optimiser,
 step, RNG states, history) and the configs and data the model was trained on;
-they load with ``torch.load(..., weights_only=True)``.
+they load with ``torch.load(..., weights_only=True)``.  With one shape per step
+the weights wander, so the shipped ``model.pt`` holds the weights of the best
+validation IoU (validation shapes only; the test split is never looked at).
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ from torch import nn
 
 from data_gen.inputs import InputSpec, make_input, shape_input
 from data_gen.shapefiles import ShapeData, load_shape
+
+
+RESUMABLE_FIELDS = ("steps", "val_every", "checkpoint_every", "threads", "device")
 
 
 @dataclass(frozen=True)
@@ -205,8 +210,8 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
           progress: Callable | None = None) -> dict[str, Any]:
     """Train ``model`` (resuming from ``out/last.pt`` if present); returns the final checkpoint dict.
 
-    Writes ``out/last.pt`` (resumable), ``out/model.pt`` (weights + configs, for inference),
-    ``out/history.csv`` and ``out/curves.png``.
+    Writes ``out/last.pt`` (resumable), ``out/best.pt`` (best validation weights),
+    ``out/model.pt`` (the best weights + configs, for inference), ``out/history.csv``, ``out/curves.png``.
     """
     torch.set_num_threads(config.threads)
     device = _device(config.device)
@@ -225,20 +230,23 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     rng = np.random.default_rng(config.seed)
     torch.manual_seed(config.seed)
     step, history = 0, []
+    best_iou, best_step = -1.0, 0
     meta = {"model": model_name, "model_config": json.loads(json.dumps(dataclasses.asdict(model_config))),
             "train_config": json.loads(json.dumps(dataclasses.asdict(config))),
             "train_shapes": len(train_names), "categories": sorted({n.split("/")[0] for n in train_names})}
     last = out / "last.pt"
     if last.exists():
         state = torch.load(last, weights_only=True, map_location=device)
-        def settings(m):  # extending the step budget is a resume, anything else is another run
-            return m["model"], m["model_config"], {k: v for k, v in m["train_config"].items() if k != "steps"}
+        def settings(m):  # budget, validation cadence and threads do not change the weights' path
+            keep = {k: v for k, v in m["train_config"].items() if k not in RESUMABLE_FIELDS}
+            return m["model"], m["model_config"], keep
 
         if settings(state["meta"]) != settings(meta):
             raise ValueError(f"{last}: holds a run with other settings; use a new output folder")
         model.load_state_dict(state["model"])
         optimiser.load_state_dict(state["optimiser"])
         step, history = state["step"], state["history"]
+        best_iou, best_step = state.get("best_iou", -1.0), state.get("best_step", 0)
         rng.bit_generator.state = json.loads(state["numpy_rng"])
         torch.set_rng_state(state["torch_rng"])
     seconds = history[-1]["seconds"] if history else 0.0
@@ -258,17 +266,28 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         record = {"step": step + 1, **parts, "seconds": seconds}
         if val_names and ((step + 1) % config.val_every == 0 or step + 1 == config.steps):
             record["val_iou"] = validation_iou(model, cache, val_names, config, device)
+            if record["val_iou"] > best_iou:
+                best_iou, best_step = record["val_iou"], step + 1
+                _save_atomic({"model": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
+                              "step": best_step, "val_iou": best_iou}, out / "best.pt")
         history.append(record)
         if hasattr(iterator, "set_postfix"):
             iterator.set_postfix(loss=f"{parts['loss']:.3f}", val=f"{record.get('val_iou', float('nan')):.3f}")
         if (step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps:
             _save_atomic({"model": model.state_dict(), "optimiser": optimiser.state_dict(), "step": step + 1,
                           "history": history, "numpy_rng": json.dumps(rng.bit_generator.state),
-                          "torch_rng": torch.get_rng_state(), "meta": meta}, last)
+                          "torch_rng": torch.get_rng_state(), "meta": meta, "best_iou": best_iou,
+                          "best_step": best_step}, last)
             write_curves(history, out)
-    final = {"model": {k: v.cpu() for k, v in model.state_dict().items()}, "meta": {
-        **meta, "steps": config.steps, "train_seconds": seconds,
-        "val_iou": next((r["val_iou"] for r in reversed(history) if "val_iou" in r), None)}}
+    weights = {k: v.cpu() for k, v in model.state_dict().items()}
+    selected = config.steps
+    if (out / "best.pt").exists():
+        best = torch.load(out / "best.pt", weights_only=True)
+        weights, selected = best["model"], best["step"]
+    final = {"model": weights, "meta": {
+        **meta, "steps": config.steps, "selected_step": selected, "train_seconds": seconds,
+        "val_iou": next((r["val_iou"] for r in history if r["step"] == selected and "val_iou" in r), None),
+        "final_val_iou": next((r["val_iou"] for r in reversed(history) if "val_iou" in r), None)}}
     _save_atomic(final, out / "model.pt")
     write_curves(history, out)
     return final
