@@ -77,6 +77,8 @@ def add_train_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--noise", type=float, default=0.0)
     train.add_argument("--partial", action="store_true")
     train.add_argument("--lr", type=float, default=1e-3)
+    train.add_argument("--lr-drop-at", type=int, default=0, metavar="STEP",
+                       help="multiply the step size by 0.1 from this step on (default: never)")
     train.add_argument("--l1-weight", type=float, help="weight of the L1 surface term (default: per model)")
     train.add_argument("--n-volume", type=int, default=4000, help="volume supervision points per step")
     train.add_argument("--val-every", type=int, default=200)
@@ -124,7 +126,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     config = TrainConfig(dataset=str(args.dataset),
                          categories=tuple(c for c in (args.categories or "").split(",") if c),
                          n_points=args.points, noise=args.noise, partial=args.partial, steps=args.steps,
-                         lr=args.lr, l1_weight=spec.l1_weight if args.l1_weight is None else args.l1_weight,
+                         lr=args.lr, lr_drop_at=args.lr_drop_at, l1_weight=spec.l1_weight if args.l1_weight is None else args.l1_weight,
                          n_volume=args.n_volume, val_every=args.val_every, seed=args.seed,
                          threads=args.threads, device=args.device)
     torch.manual_seed(args.seed)

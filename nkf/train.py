@@ -34,7 +34,7 @@ from data_gen.inputs import InputSpec, make_input, shape_input
 from data_gen.shapefiles import ShapeData, load_shape
 
 
-RESUMABLE_FIELDS = ("steps", "val_every", "checkpoint_every", "threads", "device")
+RESUMABLE_FIELDS = ("steps", "val_every", "checkpoint_every", "threads", "device", "lr_drop_at")
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,7 @@ class TrainConfig:
     dataset: dataset folder; categories: which to train on (empty: every object category).
     n_points, noise, partial: how input clouds are drawn (fresh every step).
     steps: optimiser steps (one shape each); lr, clip: Adam step size and gradient-norm clip.
+    lr_drop_at: from this step on the step size is lr * lr_drop_factor (0: never).
     n_volume: volume supervision points per step (half uniform, half near-surface).
     n_surface: surface points for the L1 term; l1_weight: its weight (0 switches it off).
     val_every: steps between validations; val_shapes: validation shapes per category.
@@ -59,6 +60,8 @@ class TrainConfig:
     steps: int = 2000
     lr: float = 1e-3
     clip: float = 10.0
+    lr_drop_at: int = 0
+    lr_drop_factor: float = 0.1
     n_volume: int = 4000
     n_surface: int = 1000
     l1_weight: float = 0.01
@@ -237,11 +240,18 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     last = out / "last.pt"
     if last.exists():
         state = torch.load(last, weights_only=True, map_location=device)
+        defaults = json.loads(json.dumps(dataclasses.asdict(TrainConfig(dataset=config.dataset))))
+
         def settings(m):  # budget, validation cadence and threads do not change the weights' path
-            keep = {k: v for k, v in m["train_config"].items() if k not in RESUMABLE_FIELDS}
+            stored = {**defaults, **m["train_config"]}  # fields added later take their defaults
+            keep = {k: v for k, v in stored.items() if k not in RESUMABLE_FIELDS}
             return m["model"], m["model_config"], keep
 
-        if settings(state["meta"]) != settings(meta):
+        old_drop = state["meta"]["train_config"].get("lr_drop_at", 0)
+        # a step-size drop still ahead of the checkpoint leaves the path so far unchanged
+        drop_ok = old_drop == config.lr_drop_at or (
+            (old_drop == 0 or old_drop > state["step"]) and (config.lr_drop_at == 0 or config.lr_drop_at > state["step"]))
+        if settings(state["meta"]) != settings(meta) or not drop_ok:
             raise ValueError(f"{last}: holds a run with other settings; use a new output folder")
         model.load_state_dict(state["model"])
         optimiser.load_state_dict(state["optimiser"])
@@ -257,6 +267,9 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         start = time.perf_counter()
         name = train_names[int(rng.integers(len(train_names)))]
         batch = draw_batch(cache[name], config, rng, device)
+        dropped = 0 < config.lr_drop_at <= step
+        for group in optimiser.param_groups:
+            group["lr"] = config.lr * (config.lr_drop_factor if dropped else 1.0)
         loss, parts = loss_of(model, batch, config.l1_weight)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
