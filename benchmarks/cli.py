@@ -10,21 +10,25 @@ from pathlib import Path
 from data_gen import cli as datagen_cli
 
 
-def _parse_overrides(items: list[str], parser: argparse.ArgumentParser) -> dict[str, dict]:
-    """``["ns.regularization=1e-6", "spsr.depth=9"]`` -> {"ns": {"regularization": 1e-6}, ...}."""
+def _parse_value(raw: str):
+    """A ``--set`` value: JSON when it parses (numbers, booleans, lists), else the plain string."""
     import json
 
+    try:
+        return json.loads(raw)
+    except json.JSONDecodeError:
+        return raw
+
+
+def _parse_overrides(items: list[str], parser: argparse.ArgumentParser) -> dict[str, dict]:
+    """``["ns.regularization=1e-6", "spsr.depth=9"]`` -> {"ns": {"regularization": 1e-6}, ...}."""
     out: dict[str, dict] = {}
     for item in items:
         name, _, value = item.partition("=")
         method, _, fieldname = name.partition(".")
         if not value or not fieldname:
             parser.error(f"--set {item!r}: expected METHOD.FIELD=VALUE, e.g. ns.regularization=1e-6")
-        try:
-            parsed = json.loads(value)
-        except json.JSONDecodeError:
-            parsed = value
-        out.setdefault(method, {})[fieldname] = parsed
+        out.setdefault(method, {})[fieldname] = _parse_value(value)
     return out
 
 
@@ -116,10 +120,7 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         leaf = [target, *path][-1]
         if leaf not in holder:
             parser.error(f"--set {item!r}: {args.model} config has no field {leaf!r} (fields: {', '.join(holder)})")
-        try:
-            holder[leaf] = json.loads(raw)
-        except json.JSONDecodeError:
-            holder[leaf] = raw
+        holder[leaf] = _parse_value(raw)
     model_config = config_from_dict(spec.config_type, values)
     if not (args.dataset / "manifest.json").is_file():
         parser.error(f"--dataset {args.dataset}: not a dataset folder (no manifest.json)")
