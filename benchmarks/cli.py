@@ -77,6 +77,7 @@ def add_train_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--out", type=Path, required=True, help="run folder")
     train.add_argument("--categories", help="comma-separated training categories (default: every object category)")
     train.add_argument("--steps", type=int, default=2000)
+    train.add_argument("--batch-shapes", type=int, default=1, help="shapes per optimiser step")
     train.add_argument("--points", type=int, default=1000, help="input points per shape")
     train.add_argument("--noise", type=float, default=0.0)
     train.add_argument("--partial", action="store_true")
@@ -84,7 +85,10 @@ def add_train_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--lr-drop-at", type=int, default=0, metavar="STEP",
                        help="multiply the step size by 0.1 from this step on (default: never)")
     train.add_argument("--l1-weight", type=float, help="weight of the L1 surface term (default: per model)")
-    train.add_argument("--n-volume", type=int, default=4000, help="volume supervision points per step")
+    train.add_argument("--n-volume", type=int, default=4000, help="volume supervision points per shape")
+    train.add_argument("--uniform-fraction", type=float, default=0.5,
+                       help="share of the volume points uniform in the box (the rest near the surface)")
+    train.add_argument("--init", type=Path, help="start from the weights of this model.pt")
     train.add_argument("--val-every", type=int, default=200)
     train.add_argument("--threads", type=int, default=2, help="CPU threads")
     train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"))
@@ -124,12 +128,16 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     model_config = config_from_dict(spec.config_type, values)
     if not (args.dataset / "manifest.json").is_file():
         parser.error(f"--dataset {args.dataset}: not a dataset folder (no manifest.json)")
-    config = TrainConfig(dataset=str(args.dataset),
-                         categories=tuple(c for c in (args.categories or "").split(",") if c),
-                         n_points=args.points, noise=args.noise, partial=args.partial, steps=args.steps,
-                         lr=args.lr, lr_drop_at=args.lr_drop_at, l1_weight=spec.l1_weight if args.l1_weight is None else args.l1_weight,
-                         n_volume=args.n_volume, val_every=args.val_every, seed=args.seed,
-                         threads=args.threads, device=args.device)
+    try:
+        config = TrainConfig(dataset=str(args.dataset),
+                             categories=tuple(c for c in (args.categories or "").split(",") if c),
+                             n_points=args.points, noise=args.noise, partial=args.partial, steps=args.steps,
+                             lr=args.lr, lr_drop_at=args.lr_drop_at, l1_weight=spec.l1_weight if args.l1_weight is None else args.l1_weight,
+                             n_volume=args.n_volume, val_every=args.val_every, seed=args.seed,
+                             threads=args.threads, device=args.device, batch_shapes=args.batch_shapes,
+                             uniform_fraction=args.uniform_fraction, init=str(args.init or ""))
+    except ValueError as exc:
+        parser.error(str(exc))
     torch.manual_seed(args.seed)
     model = spec.build(model_config)
 

@@ -1,9 +1,10 @@
 """One trainer for NKF and the learned baselines.
 
-Every step draws one training shape, derives a fresh input cloud from its stored
-surface samples (seeded by the trainer's generator), and supervises the model
-with volume occupancy (half uniform, half near-surface points) and, with
-``l1_weight`` > 0, the L1 surface term of eq. 12:
+Every step draws ``batch_shapes`` training shapes, derives a fresh input cloud
+for each from its stored surface samples (seeded by the trainer's generator),
+and supervises the model with volume occupancy (a ``uniform_fraction`` of the
+points uniform in the box, the rest near the surface) and, with ``l1_weight`` > 0,
+the L1 surface term of eq. 12, averaged over the shapes of the step:
 
     loss = BCE(logits(volume), occupancy) + l1_weight * mean |surface value|
 
@@ -43,9 +44,12 @@ class TrainConfig:
 
     dataset: dataset folder; categories: which to train on (empty: every object category).
     n_points, noise, partial: how input clouds are drawn (fresh every step).
-    steps: optimiser steps (one shape each); lr, clip: Adam step size and gradient-norm clip.
+    steps: optimiser steps; batch_shapes: shapes per step (their losses are averaged).
+    lr, clip: Adam step size and gradient-norm clip.
     lr_drop_at: from this step on the step size is lr * lr_drop_factor (0: never).
-    n_volume: volume supervision points per step (half uniform, half near-surface).
+    n_volume: volume supervision points per shape; uniform_fraction: the share of them uniform in
+    the box (the rest near the surface).
+    init: a ``model.pt`` whose weights start the run ('' : fresh initialisation).
     n_surface: surface points for the L1 term; l1_weight: its weight (0 switches it off).
     val_every: steps between validations; val_shapes: validation shapes per category.
     checkpoint_every: steps between checkpoints; seed: the trainer's RNG seed.
@@ -58,11 +62,13 @@ class TrainConfig:
     noise: float = 0.0
     partial: bool = False
     steps: int = 2000
+    batch_shapes: int = 1
     lr: float = 1e-3
     clip: float = 10.0
     lr_drop_at: int = 0
     lr_drop_factor: float = 0.1
     n_volume: int = 4000
+    uniform_fraction: float = 0.5
     n_surface: int = 1000
     l1_weight: float = 0.01
     val_every: int = 200
@@ -71,6 +77,13 @@ class TrainConfig:
     seed: int = 0
     threads: int = 2
     device: str = "auto"
+    init: str = ""
+
+    def __post_init__(self) -> None:
+        if self.batch_shapes < 1 or self.steps < 1 or self.n_volume < 2 or self.n_points < 8:
+            raise ValueError("steps, batch_shapes must be >= 1, n_volume >= 2 and n_points >= 8")
+        if not 0.0 <= self.uniform_fraction <= 1.0:
+            raise ValueError(f"uniform_fraction {self.uniform_fraction} is not in [0, 1]")
 
 
 def _device(name: str) -> torch.device:
@@ -123,7 +136,7 @@ def draw_batch(shape: ShapeData, config: TrainConfig, rng: np.random.Generator, 
     """A fresh input and supervision sample of ``shape``."""
     spec = InputSpec(n_points=config.n_points, noise=config.noise, partial=config.partial)
     cloud = make_input(shape.surface_points, shape.surface_normals, spec, rng)
-    half = config.n_volume // 2
+    half = int(round(config.n_volume * config.uniform_fraction))
     iu = rng.integers(0, len(shape.uniform_points), half)
     inear = rng.integers(0, len(shape.near_points), config.n_volume - half)
     volume = np.concatenate([shape.uniform_points[iu], shape.near_points[inear]])
@@ -218,8 +231,15 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     """
     torch.set_num_threads(config.threads)
     device = _device(config.device)
+    if config.init:
+        init = torch.load(config.init, weights_only=True, map_location="cpu")
+        if init.get("meta", {}).get("model") != model_name:
+            raise ValueError(f"{config.init}: holds a {init.get('meta', {}).get('model')!r} model, not {model_name!r}")
+        try:
+            model.load_state_dict(init["model"])
+        except RuntimeError as exc:
+            raise ValueError(f"{config.init}: weights do not fit this model's config ({str(exc).splitlines()[0]})") from None
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     cache = ShapeCache(Path(config.dataset))
     train_names = shape_names(Path(config.dataset), "train", config.categories)
     val_names = []
@@ -228,6 +248,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
             val_names += shape_names(Path(config.dataset), "val", (category,))[: config.val_shapes]
         except FileNotFoundError:
             pass
+    out.mkdir(parents=True, exist_ok=True)
     model.to(device)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
     rng = np.random.default_rng(config.seed)
@@ -265,14 +286,18 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     model.train()
     for step in iterator:
         start = time.perf_counter()
-        name = train_names[int(rng.integers(len(train_names)))]
-        batch = draw_batch(cache[name], config, rng, device)
         dropped = 0 < config.lr_drop_at <= step
         for group in optimiser.param_groups:
             group["lr"] = config.lr * (config.lr_drop_factor if dropped else 1.0)
-        loss, parts = loss_of(model, batch, config.l1_weight)
         optimiser.zero_grad(set_to_none=True)
-        loss.backward()
+        parts = {}
+        for _ in range(config.batch_shapes):  # gradients accumulate; one shape in memory at a time
+            name = train_names[int(rng.integers(len(train_names)))]
+            batch = draw_batch(cache[name], config, rng, device)
+            loss, shape_parts = loss_of(model, batch, config.l1_weight)
+            (loss / config.batch_shapes).backward()
+            for key, value in shape_parts.items():
+                parts[key] = parts.get(key, 0.0) + value / config.batch_shapes
         nn.utils.clip_grad_norm_(model.parameters(), config.clip)
         optimiser.step()
         seconds += time.perf_counter() - start

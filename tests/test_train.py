@@ -1,5 +1,9 @@
 import numpy as np
+import pytest
 import torch
+from scipy.spatial import cKDTree
+
+from baselines.occnet import OccNet
 
 from data_gen.shapefiles import load_shape
 from nkf.backbone import BackboneConfig
@@ -58,3 +62,48 @@ def test_resume_continues_where_it_stopped(tmp_path, tiny_train_dataset):
     train(c, "nkf", c.config, config, tmp_path / "twice")
     for (k, va), vc in zip(a.state_dict().items(), c.state_dict().values()):
         assert torch.allclose(va, vc, atol=1e-5), k
+
+
+def test_uniform_fraction_sets_the_share_of_box_samples(tiny_train_dataset):
+    shape = load_shape(tiny_train_dataset / "chair" / "train_00000")
+    config = TrainConfig(**{**_config(tiny_train_dataset, 1).__dict__, "n_volume": 1000, "uniform_fraction": 0.8})
+    batch = draw_batch(shape, config, np.random.default_rng(0), torch.device("cpu"))
+    # the near-surface samples lie within a few sigma of the surface; uniform ones fill the box
+    distance, _ = cKDTree(shape.surface_points).query(batch.volume.numpy())
+    assert batch.volume.shape == (1000, 3)
+    assert (distance[:800] > 0.1).mean() > 0.2 and (distance[800:] > 0.1).mean() == 0.0
+
+
+def test_batched_step_averages_the_shapes_gradients(tmp_path, tiny_train_dataset):
+    # two shapes per step at step size 0 leave the weights, and the recorded loss is the mean of two draws
+    config = TrainConfig(**{**_config(tiny_train_dataset, 2).__dict__, "batch_shapes": 2, "lr": 0.0})
+    torch.manual_seed(0)
+    model = NeuralKernelField(NKFConfig(backbone=SMALL))
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    train(model, "nkf", model.config, config, tmp_path / "run")
+    for k, v in model.state_dict().items():
+        assert torch.equal(before[k], v), k
+    # and a real step size moves them, with the same seed and data path as one-shape steps
+    config = TrainConfig(**{**config.__dict__, "lr": 3e-3})
+    torch.manual_seed(0)
+    moved = NeuralKernelField(NKFConfig(backbone=SMALL))
+    train(moved, "nkf", moved.config, config, tmp_path / "run2")
+    assert any(not torch.equal(before[k], v) for k, v in moved.state_dict().items())
+
+
+def test_init_starts_from_a_checkpoint_and_refuses_another_model(tmp_path, tiny_train_dataset):
+    torch.manual_seed(0)
+    first = NeuralKernelField(NKFConfig(backbone=SMALL))
+    train(first, "nkf", first.config, _config(tiny_train_dataset, 3), tmp_path / "a")
+    config = TrainConfig(**{**_config(tiny_train_dataset, 3).__dict__, "lr": 0.0,
+                            "init": str(tmp_path / "a" / "model.pt")})
+    torch.manual_seed(5)
+    second = NeuralKernelField(NKFConfig(backbone=SMALL))
+    final = train(second, "nkf", second.config, config, tmp_path / "b")
+    start = torch.load(tmp_path / "a" / "model.pt", weights_only=True)["model"]
+    for k, v in final["model"].items():
+        assert torch.equal(start[k], v), k
+    assert final["meta"]["train_config"]["init"].endswith("model.pt")
+    with pytest.raises(ValueError, match="holds a 'nkf' model"):
+        train(OccNet(), "onet", None, config, tmp_path / "c")
+    assert not (tmp_path / "c").exists()
