@@ -7,7 +7,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 DATA   ?= data/smoke
 
-.PHONY: demo test install clean
+.PHONY: demo test install clean browser
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -25,7 +25,18 @@ demo: $(STAMP)
 		--experiment demo --results $(RESULTS)/results.sqlite --meshes-out $(RESULTS)/meshes
 	@echo "preview: $(DATA)/preview.png  results: $(RESULTS)/results.sqlite  meshes: $(RESULTS)/meshes"
 
-test: $(STAMP)
+# headless Chromium for the report-page tests; installed with apt when missing and
+# running as root, otherwise those tests are skipped
+browser:
+	@command -v chromium >/dev/null || command -v chromium-browser >/dev/null || \
+	command -v google-chrome >/dev/null || \
+	if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver; \
+	else \
+		echo "chromium not found and not root: the browser tests will be skipped"; \
+	fi
+
+test: $(STAMP) browser
 	$(BIN)/python -m pytest -q
 
 clean:

@@ -106,26 +106,20 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from tqdm import tqdm
 
     from benchmarks.methods import MODELS
-    from nkf.learned import config_from_dict
+    from nkf.learned import config_with_overrides
     from nkf.train import TrainConfig, train
 
     spec = MODELS[args.model]
-    values = json.loads(json.dumps(dataclasses.asdict(spec.config_type())))
+    overrides = {}
     for item in args.set:
         name, _, raw = item.partition("=")
         if not raw:
             parser.error(f"--set {item!r}: expected FIELD=VALUE")
-        target, *path = name.split(".")
-        holder = values
-        for key in [target, *path][:-1]:
-            if not isinstance(holder.get(key), dict):
-                parser.error(f"--set {item!r}: {args.model} has no config group {key!r}")
-            holder = holder[key]
-        leaf = [target, *path][-1]
-        if leaf not in holder:
-            parser.error(f"--set {item!r}: {args.model} config has no field {leaf!r} (fields: {', '.join(holder)})")
-        holder[leaf] = _parse_value(raw)
-    model_config = config_from_dict(spec.config_type, values)
+        overrides[name] = _parse_value(raw)
+    try:
+        model_config = config_with_overrides(spec.config_type, overrides)
+    except KeyError as exc:
+        parser.error(f"--set {exc.args[0]} in the {args.model} config")
     if not (args.dataset / "manifest.json").is_file():
         parser.error(f"--dataset {args.dataset}: not a dataset folder (no manifest.json)")
     try:
@@ -256,6 +250,67 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     return 0
 
 
+def add_reproduce_parser(commands: argparse._SubParsersAction) -> None:
+    from benchmarks.experiments import NAMES, PRESETS
+
+    rep = commands.add_parser(
+        "reproduce", help="generate data, train, evaluate and report the paper's experiments (resumable)",
+        description="Runs the paper's experiments under a preset: builds the data it needs, trains the models "
+                    "(reusing finished runs and the shipped weights where they match), evaluates every method, "
+                    "stores the rows and writes the HTML report. Rerun after a kill to continue.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="example:\n  nkf-bench reproduce table1 --preset smoke\n  nkf-bench reproduce all --preset quick")
+    rep.add_argument("experiments", nargs="+", metavar="EXPERIMENT", help=f"{', '.join(NAMES)} or all")
+    rep.add_argument("--preset", default="smoke", choices=sorted(PRESETS))
+    rep.add_argument("--out", type=Path, help="results folder (default: results/<preset>)")
+    rep.add_argument("--data", type=Path, default=Path("data"), help="where datasets are built (default: data)")
+    rep.add_argument("--threads", type=int, default=2, help="CPU threads for training")
+    rep.add_argument("--no-report", action="store_true", help="do not rebuild the report at the end")
+    rep.set_defaults(handler=run_reproduce)
+
+    report = commands.add_parser("report", help="write the HTML leaderboard of a results folder",
+                                 epilog="example:\n  nkf-bench report results/smoke -o results/smoke/report",
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    report.add_argument("results", type=Path, help="results folder (with results.sqlite) or the .sqlite file")
+    report.add_argument("-o", "--out", type=Path, required=True, help="output folder for index.html")
+    report.set_defaults(handler=run_report)
+
+
+def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from benchmarks.experiments import NAMES, PRESETS
+    from benchmarks.reproduce import Paths, reproduce
+
+    names = None if "all" in args.experiments else tuple(args.experiments)
+    unknown = sorted(set(names or ()) - set(NAMES))
+    if unknown:
+        parser.error(f"unknown experiments: {', '.join(unknown)} (known: {', '.join(NAMES)}, all)")
+    preset = PRESETS[args.preset]
+    paths = Paths.of(preset, args.out, args.data)
+    try:
+        reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True))
+    except (FileNotFoundError, ValueError, RuntimeError) as exc:
+        print(f"nkf-bench: error: {exc}", file=sys.stderr)
+        return 2
+    if not args.no_report:
+        from benchmarks.report import build_report
+
+        index = build_report(paths.out, paths.out / "report")
+        print(f"report: {index}")
+    return 0
+
+
+def run_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from benchmarks.report import build_report
+
+    try:
+        index = build_report(args.results, args.out)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"nkf-bench: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"report: {index}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="nkf-bench",
@@ -270,6 +325,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_parser(commands)
     add_train_parser(commands)
     add_reconstruct_parser(commands)
+    add_reproduce_parser(commands)
     return parser
 
 

@@ -91,9 +91,16 @@ def config_json(config: Any) -> str:
     return json.dumps(dataclasses.asdict(config), sort_keys=True)
 
 
-def config_hash(name: str, config: Any) -> str:
-    """Short stable hash of a method name and its config."""
-    return hashlib.sha256(f"{name}:{config_json(config)}".encode()).hexdigest()[:12]
+def config_hash(name: str, config: Any, checkpoint_hash: str = "") -> str:
+    """Short stable hash of a method label, its config and its weights.
+
+    A checkpoint enters by the hash of its bytes, not by its path, so the same
+    weights give the same hash from any folder.
+    """
+    values = dataclasses.asdict(config)
+    if checkpoint_hash and "checkpoint" in values:
+        values["checkpoint"] = checkpoint_hash
+    return hashlib.sha256(f"{name}:{json.dumps(values, sort_keys=True)}".encode()).hexdigest()[:12]
 
 
 def build(name: str, overrides: dict[str, Any] | None = None) -> tuple[Method, Any]:

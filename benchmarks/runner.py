@@ -78,7 +78,9 @@ def list_cases(dataset: Path, split: str, categories: Iterable[str] | None = Non
 class RunConfig:
     """One benchmark run.
 
-    methods: method names with optional config overrides, e.g. {"ns": {}, "spsr": {"depth": 9}}.
+    methods: method labels with config overrides, e.g. {"ns": {}, "spsr": {"depth": 9}}; a label is
+        a registered method name, or any name that ``aliases`` maps to one (e.g. {"nkf-1k": "nkf"}),
+        so one run can hold the same method with two checkpoints; rows are stored under the label.
     input: how each case's input cloud is derived.
     extraction: grid settings for methods that extract a mesh from a field.
     experiment: label stored with every row (tables and reports group by it).
@@ -90,6 +92,7 @@ class RunConfig:
     categories: tuple[str, ...] = ()
     per_category: int | None = None
     methods: dict[str, dict[str, Any]] = field(default_factory=lambda: {"ns": {}, "spsr": {}})
+    aliases: dict[str, str] = field(default_factory=dict)
     input: InputSpec = InputSpec()
     extraction: ExtractionConfig = ExtractionConfig()
     experiment: str = "default"
@@ -164,14 +167,15 @@ def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunCon
 def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None = None) -> RunSummary:
     """Run every (method, case) pair not yet stored; returns counts."""
     cases = list_cases(config.dataset, config.split, config.categories or None, config.per_category)
-    built = {name: method_registry.build(name, overrides) for name, overrides in config.methods.items()}
+    built = {label: method_registry.build(config.aliases.get(label, label), overrides)
+             for label, overrides in config.methods.items()}
     summary = RunSummary()
     jobs = [(name, case) for name in built for case in cases]
     with ResultStore(config.results) as store:
         iterator = progress(jobs, len(jobs)) if progress else jobs
         for name, case in iterator:
             method, method_config = built[name]
-            cfg_hash = method_registry.config_hash(name, method_config)
+            cfg_hash = method_registry.config_hash(name, method_config, getattr(method, "checkpoint_hash", ""))
             key = row_key(config.experiment, name, cfg_hash, getattr(method, "checkpoint_hash", "none"), case,
                           config.input, config.extraction, config.metric_samples)
             if store.has(key):

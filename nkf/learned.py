@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import json
 import time
 import typing
 from collections.abc import Callable
@@ -38,6 +39,25 @@ def config_from_dict(config_type: type, values: dict[str, Any]) -> Any:
             value = tuple(value)
         kwargs[f.name] = value
     return config_type(**kwargs)
+
+
+def config_with_overrides(config_type: type, overrides: dict[str, Any]) -> Any:
+    """The default ``config_type`` with dotted-field overrides, e.g. {"backbone.features": 32}.
+
+    Raises KeyError naming the unknown group or field.
+    """
+    values = json.loads(json.dumps(dataclasses.asdict(config_type())))
+    for name, value in overrides.items():
+        *groups, leaf = name.split(".")
+        holder = values
+        for key in groups:
+            if not isinstance(holder.get(key), dict):
+                raise KeyError(f"{name!r}: no config group {key!r}")
+            holder = holder[key]
+        if leaf not in holder:
+            raise KeyError(f"{name!r}: no field {leaf!r} (fields: {', '.join(holder)})")
+        holder[leaf] = value
+    return config_from_dict(config_type, values)
 
 
 @dataclass(frozen=True)
@@ -96,6 +116,7 @@ class LearnedMethod:
 
         result = extract_mesh(evaluate, extraction, hint_points=points)
         return Reconstruction(result.mesh, evaluate,
-                              {"fit": fitted - start, "evaluation": result.seconds_evaluation,
+                              {"fit": fitted - start, **getattr(self.model, "last_timings", {}),
+                               "evaluation": result.seconds_evaluation,
                                "marching_cubes": result.seconds_marching_cubes},
                               {"evaluations": result.evaluations, "checkpoint": self.config.checkpoint})

@@ -17,6 +17,7 @@ Neural Splines on the same centres; with s = 0 it is exactly that fit.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import torch
@@ -97,7 +98,9 @@ class NeuralKernelField(nn.Module):
     def fit(self, points: torch.Tensor, normals: torch.Tensor) -> FittedField:
         """Solve for one oriented cloud ``points``, ``normals`` : (n, 3) float32 (differentiable)."""
         eps = self.config.epsilon
+        start = time.perf_counter()
         grid = self.backbone.grid_features(points, normals)
+        encoded = time.perf_counter()
         centres = torch.cat([points + eps * normals, points - eps * normals])
         targets = torch.cat([points.new_full((len(points),), eps), points.new_full((len(points),), -eps)])
         lifted = self.lift(grid, centres)
@@ -110,6 +113,9 @@ class NeuralKernelField(nn.Module):
             w = nn.functional.softplus(self.weight_net(interpolate(grid, centres))[:, 0]) / 0.6931471805599453
             alpha = ridge_solve_differentiable(w[:, None] * gram * w[None, :], w * targets, self.config.regularization)
             coefficients = w * alpha
+        # wall-clock split of the last fit (for the timing table; CUDA work is asynchronous,
+        # so on a GPU these are only meaningful after a synchronise, which LearnedMethod does)
+        self.last_timings = {"encoder": encoded - start, "solve": time.perf_counter() - encoded}
         return FittedField(grid, centres, lifted, coefficients)
 
     def evaluate(self, fitted: FittedField, queries: torch.Tensor) -> torch.Tensor:

@@ -4,7 +4,6 @@ import torch
 from scipy.spatial import cKDTree
 
 from baselines.occnet import OccNet
-
 from data_gen.shapefiles import load_shape
 from nkf.backbone import BackboneConfig
 from nkf.model import NeuralKernelField, NKFConfig

@@ -1,0 +1,270 @@
+"""The paper's experiments as data: what to train, what to run, under which preset.
+
+An experiment (one table or figure of the paper) is a list of *settings*; a
+setting is one benchmark run (an input spec on a set of test cases) with its
+*entries* (a stored method label, the registered method, and the trained model
+it needs, if any).  Models are *jobs*: a model name, its config overrides and
+the data it is trained on.  Jobs with equal keys are trained once and shared
+across tables (the noise-free all-category 1k model serves Tables 1, 3, 5, 6
+and Fig. 9), and the shipped weights stand in for the job they match.
+
+Everything is a pure function of the preset, so a rerun after a kill finds the
+same jobs and rows and continues where it stopped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from data_gen.categories import SHAPENET_CATEGORIES
+from data_gen.dataset import ROOM_CATEGORY, DatasetConfig
+from data_gen.inputs import InputSpec
+
+NOISE_LEVELS = (0.0, 0.0025, 0.005)
+SEEN = ("airplane", "lamp", "display", "rifle", "chair", "cabinet")
+UNSEEN = ("bench", "car", "loudspeaker", "sofa", "table", "telephone", "watercraft")
+FEATURE_DIMS = (8, 16, 32, 64)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """How big a reproduction is.
+
+    dataset: datagen preset of the object/room data; categories: object categories evaluated.
+    per_category / rooms: test shapes per category / test rooms (None: the whole split).
+    resolution, metric_samples: extraction grid and surface samples of the metric suite.
+    scene_points: input points of the scene experiment (the paper's 10k needs a GPU-sized solve).
+    steps, batch_shapes, lr: training budget per model name; val_every: validation cadence.
+    densities: input sizes of the Fig. 9 sweep; density_models: models retrained at each density.
+    fig9_per_category: test shapes per category of the sweep (it multiplies every other cost).
+    shipped: whether the shipped weights (trained on `quick`) may stand in for matching jobs.
+    data_config: the dataset to build instead of the datagen preset named ``dataset`` (e.g. a tiny one).
+    """
+
+    name: str
+    dataset: str
+    categories: tuple[str, ...]
+    per_category: int | None
+    rooms: int | None
+    resolution: int
+    metric_samples: int
+    scene_points: int
+    steps: dict[str, int]
+    batch_shapes: dict[str, int]
+    lr: dict[str, float]
+    val_every: int
+    densities: tuple[int, ...]
+    density_models: tuple[str, ...]
+    fig9_per_category: int | None
+    shipped: bool
+    data_config: DatasetConfig | None = None
+
+
+PRESETS: dict[str, Preset] = {
+    "smoke": Preset(
+        name="smoke", dataset="smoke", categories=("airplane", "chair", "table"), per_category=1, rooms=1,
+        resolution=64, metric_samples=20_000, scene_points=1000,
+        steps={"nkf": 4, "conv_onet": 4, "conv_onet_pm": 4, "onet": 4},
+        batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 2},
+        lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=4,
+        densities=(250, 1000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=1,
+        shipped=True),
+    "quick": Preset(
+        name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
+        resolution=128, metric_samples=100_000, scene_points=3000,
+        steps={"nkf": 750, "conv_onet": 1000, "conv_onet_pm": 1000, "onet": 2500},
+        batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16},
+        lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=50,
+        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=3,
+        shipped=True),
+    "full": Preset(
+        name="full", dataset="full", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
+        resolution=128, metric_samples=100_000, scene_points=10_000,
+        steps={"nkf": 200_000, "conv_onet": 300_000, "conv_onet_pm": 300_000, "onet": 300_000},
+        batch_shapes={"nkf": 8, "conv_onet": 32, "conv_onet_pm": 32, "onet": 64},
+        lr={"nkf": 1e-4, "conv_onet": 1e-4, "conv_onet_pm": 1e-4, "onet": 1e-4}, val_every=2000,
+        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=None,
+        shipped=False),
+}
+
+
+@dataclass(frozen=True)
+class ModelJob:
+    """A model to train: name, config overrides ('a.b' keys) and what it is trained on.
+
+    categories: training categories (empty: every object category); 'room' for scenes.
+    walls: for scene models, 'random' (the rooms as built) or 'none' (a wall-free room set).
+    """
+
+    model: str
+    overrides: tuple[tuple[str, Any], ...] = ()
+    categories: tuple[str, ...] = ()
+    noise: float = 0.0
+    partial: bool = False
+    n_points: int = 1000
+    l1_weight: float | None = None
+    walls: str = "random"
+
+    @property
+    def key(self) -> str:
+        """A readable, unique folder name."""
+        parts = [self.model]
+        parts += [f"{k}={v}" for k, v in self.overrides]
+        parts.append("all" if not self.categories else "+".join(self.categories))
+        parts.append(f"noise={self.noise:g}")
+        if self.partial:
+            parts.append("partial")
+        parts.append(f"n={self.n_points}")
+        if self.l1_weight is not None:
+            parts.append(f"l1={self.l1_weight:g}")
+        if self.walls != "random":
+            parts.append(f"walls={self.walls}")
+        return ",".join(parts)
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One method in a setting: its stored label, registered method, config overrides and model job."""
+
+    label: str
+    method: str
+    job: ModelJob | None = None
+    overrides: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One benchmark run: stored under ``experiment`` with ``input`` on the test cases of ``categories``."""
+
+    experiment: str
+    input: InputSpec
+    categories: tuple[str, ...]
+    entries: tuple[Entry, ...]
+    per_category: int | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A table or figure of the paper."""
+
+    name: str
+    title: str
+    settings: tuple[Setting, ...]
+
+
+def _learned(label: str, method: str, job: ModelJob) -> Entry:
+    return Entry(label, method, job)
+
+
+def table1(p: Preset) -> Experiment:
+    settings = []
+    for noise in NOISE_LEVELS:
+        entries = [Entry("spsr", "spsr"), Entry("ns", "ns")]
+        entries += [_learned(m, m, ModelJob(m, noise=noise)) for m in ("onet", "conv_onet", "conv_onet_pm", "nkf")]
+        settings.append(Setting(f"table1/noise={noise:g}", InputSpec(1000, noise=noise), p.categories,
+                                tuple(entries), p.per_category, {"noise": noise}))
+    return Experiment("table1", "Single-object reconstruction, 1k points, three noise levels (Tables 1 and 8)",
+                      tuple(settings))
+
+
+def table2(p: Preset) -> Experiment:
+    entries = tuple(_learned(m, m, ModelJob(m, partial=True)) for m in ("conv_onet", "nkf"))
+    return Experiment("table2", "Completion from partial clouds, one model over all categories (Tables 2 and 9)",
+                      (Setting("table2/partial", InputSpec(1000, partial=True), p.categories, entries,
+                               p.per_category),))
+
+
+def table3(p: Preset) -> Experiment:
+    seen = tuple(c for c in SEEN if c in p.categories) or SEEN
+    unseen = tuple(c for c in UNSEEN if c in p.categories)
+    entries = [Entry("ns", "ns")]
+    entries += [_learned(m, m, ModelJob(m, categories=seen)) for m in ("onet", "conv_onet", "conv_onet_pm", "nkf")]
+    return Experiment("table3", "Out-of-category generalisation: trained on 6 categories, tested on the other 7",
+                      (Setting("table3/unseen", InputSpec(1000), unseen, tuple(entries), p.per_category,
+                               {"train_categories": seen}),))
+
+
+def table4(p: Preset) -> Experiment:
+    room = (ROOM_CATEGORY,)
+    n = p.scene_points
+    entries = (
+        _learned("conv_onet_walls", "conv_onet", ModelJob("conv_onet", categories=room, n_points=n)),
+        _learned("conv_onet_no_walls", "conv_onet", ModelJob("conv_onet", categories=room, n_points=n, walls="none")),
+        Entry("spsr", "spsr"),
+        Entry("ns", "ns", overrides=(("max_points", max(5000, n)),)),
+        _learned("nkf", "nkf", ModelJob("nkf", categories=room, n_points=n, walls="none")),
+    )
+    return Experiment("table4", f"Scenes: synthetic rooms, {n} input points", (
+        Setting("table4/rooms", InputSpec(n), room, entries, p.rooms, {"points": n}),))
+
+
+def table5(p: Preset) -> Experiment:
+    entries = []
+    for with_l1 in (False, True):
+        for d in FEATURE_DIMS:
+            job = ModelJob("nkf", overrides=() if d == 16 else (("backbone.features", d),),
+                           l1_weight=None if with_l1 else 0.0)
+            entries.append(_learned(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", "nkf", job))
+    return Experiment("table5", "Ablation: feature dimension x L1 surface loss (mean IoU)", (
+        Setting("table5/ablation", InputSpec(1000), p.categories, tuple(entries), p.per_category),))
+
+
+def table6(p: Preset) -> Experiment:
+    entries = (_learned("nkf_chairs", "nkf", ModelJob("nkf", categories=("chair",))),
+               _learned("nkf", "nkf", ModelJob("nkf")))
+    return Experiment("table6", "A model trained only on chairs vs the all-category model", (
+        Setting("table6/chairs", InputSpec(1000), p.categories, entries, p.per_category),))
+
+
+def fig9(p: Preset) -> Experiment:
+    settings = []
+    for n in p.densities:
+        entries = [Entry("ns", "ns")]
+        for m in p.density_models:
+            entries.append(_learned(f"{m}-1k", m, ModelJob(m)))
+            if n != 1000:
+                entries.append(_learned(m, m, ModelJob(m, n_points=n)))
+        settings.append(Setting(f"fig9/points={n}", InputSpec(n), p.categories, tuple(entries),
+                                p.fig9_per_category, {"points": n}))
+    return Experiment("fig9", "IoU against the number of input points (Fig. 9)", tuple(settings))
+
+
+def weighted(p: Preset) -> Experiment:
+    settings = []
+    for noise in NOISE_LEVELS[1:]:
+        entries = (_learned("nkf", "nkf", ModelJob("nkf", noise=noise)),
+                   _learned("nkf_weighted", "nkf", ModelJob("nkf", (("weighted", True),), noise=noise)))
+        settings.append(Setting(f"weighted/noise={noise:g}", InputSpec(1000, noise=noise), p.categories, entries,
+                                p.per_category, {"noise": noise}))
+    return Experiment("weighted", "Weighted vs unweighted kernel ridge regression under noise (Fig. 5/10)",
+                      tuple(settings))
+
+
+BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "table4": table4, "table5": table5,
+            "table6": table6, "fig9": fig9, "weighted": weighted}
+# Table 7 (timings) is read from the stored rows of Tables 1 and 4; it needs no run of its own.
+NAMES = (*BUILDERS, "table7")
+
+
+def experiments(preset: Preset, names: tuple[str, ...] | None = None) -> list[Experiment]:
+    """The experiments ``names`` (default: all) under ``preset``; 'table7' pulls in Tables 1 and 4."""
+    wanted = list(names or BUILDERS)
+    unknown = sorted(set(wanted) - set(NAMES))
+    if unknown:
+        raise KeyError(f"unknown experiment {', '.join(unknown)} (known: {', '.join(NAMES)}, all)")
+    if "table7" in wanted:
+        wanted += ["table1", "table4"]
+    return [BUILDERS[n](preset) for n in dict.fromkeys(wanted) if n in BUILDERS]
+
+
+def jobs(exps: list[Experiment]) -> list[ModelJob]:
+    """Every distinct model job the experiments need, in first-use order."""
+    seen: dict[str, ModelJob] = {}
+    for exp in exps:
+        for setting in exp.settings:
+            for entry in setting.entries:
+                if entry.job is not None:
+                    seen.setdefault(entry.job.key, entry.job)
+    return list(seen.values())

@@ -1,0 +1,519 @@
+"""`nkf-bench report`: a static, offline HTML leaderboard from a results folder.
+
+One page, ``index.html``, with everything inlined (styles, the plot as SVG,
+the 3D viewer's script and mesh data): it opens from disk with no network.
+Per experiment: our numbers beside the paper's, ranks, 95 % bootstrap
+intervals, per-category tables, example reconstructions next to the ground
+truth, then the paper's claims with the verdict of our run, and a provenance
+footer.  Every name from data (methods, categories, files, errors) is escaped.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import html
+import io
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from benchmarks import paper_numbers as paper
+from benchmarks.browser import error_hook_script
+from benchmarks.experiments import FEATURE_DIMS, NOISE_LEVELS, SEEN, UNSEEN
+from benchmarks.metrics import METRICS
+from benchmarks.store import ResultRow, ResultStore
+from benchmarks.summary import Stat, common_cases, group, per_category, ranks, stat
+from benchmarks.viewer import viewer_figure, viewer_script
+from data_gen.files import write_text_atomic
+
+E = html.escape
+NAMES = {"spsr": "SPSR", "onet": "OccNet", "conv_onet": "Conv-OccNet", "conv_onet_pm": "Conv-OccNet*",
+         "ns": "Neural Splines", "nkf": "NKF (ours)", "nkf_weighted": "NKF weighted", "nkf_chairs": "NKF chairs only",
+         "conv_onet_walls": "Conv-OccNet (w. walls)", "conv_onet_no_walls": "Conv-OccNet (w.o. walls)"}
+TABLE_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
+PAPER_METRIC = {"iou": "iou", "chamfer_l1": "chamfer", "normal_consistency": "normal_consistency"}
+PROCEDURAL = ("Our data is procedural (13 generated categories named after ShapeNet's, and synthetic rooms), "
+              "not ShapeNet or ScanNet: our numbers and the paper's are measured on different shapes. "
+              "The paper's Chamfer distance is on another scale than our Chamfer-L1; compare orderings, not values.")
+
+
+def name(label: str) -> str:
+    return NAMES.get(label, label)
+
+
+def fmt(value: float, digits: int = 3) -> str:
+    return "–" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+
+
+def digits(metric: str) -> int:
+    return 4 if metric.startswith("chamfer") else 3
+
+
+@dataclass
+class Page:
+    """Sections as they are written, plus what the claims and footer need."""
+
+    sections: list[str]
+    claims: list[tuple[str, str, str]]  # (claim, verdict, evidence)
+    missing: list[str]
+    figures: int = 0
+
+
+def _stat_cell(s: Stat, metric: str, rank: int | None) -> str:
+    if s.n == 0:
+        return "<td class='na'>not run</td>"
+    d = digits(metric)
+    best = " class='best'" if rank == 1 else ""
+    return (f"<td{best}>{fmt(s.mean, d)}<span class='sd'> ± {fmt(s.std, d)}</span>"
+            f"<div class='ci'>[{fmt(s.low, d)}, {fmt(s.high, d)}] · #{rank or '–'}</div></td>")
+
+
+def method_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], metrics: Sequence[str],
+                 paper_values: dict[str, dict[str, float]] | None = None, caption: str = "") -> str:
+    """Rows = methods; per metric our class mean ± std, [95 % CI] and rank, then the paper's value."""
+    cases = common_cases(by_label, labels)
+    stats = {m: {lab: stat(cases.get(lab, []), m) for lab in labels} for m in metrics}
+    rank = {m: ranks({lab: s.mean for lab, s in stats[m].items()}, m) for m in metrics}
+    head = "".join(f"<th>{E(METRICS[m].label)} {'↑' if METRICS[m].higher_is_better else '↓'}</th>"
+                   + (f"<th class='paper'>paper</th>" if paper_values is not None and m in PAPER_METRIC else "")
+                   for m in metrics)
+    body = []
+    for lab in labels:
+        n = max((stats[m][lab].n for m in metrics), default=0)
+        failed = stats[metrics[0]][lab].failed
+        cells = []
+        for m in metrics:
+            cells.append(_stat_cell(stats[m][lab], m, rank[m].get(lab)))
+            if paper_values is not None and m in PAPER_METRIC:
+                value = paper_values.get(lab, {}).get(PAPER_METRIC[m])
+                cells.append(f"<td class='paper'>{fmt(value, 3)}</td>")
+        body.append(f"<tr><th>{E(name(lab))}</th><td>{n}{f' ({failed} failed)' if failed else ''}</td>"
+                    + "".join(cells) + "</tr>")
+    cap = f"<caption>{E(caption)}</caption>" if caption else ""
+    return (f"<table>{cap}<thead><tr><th>method</th><th>shapes</th>{head}</tr></thead>"
+            f"<tbody>{''.join(body)}</tbody></table>")
+
+
+def category_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], metric: str,
+                   paper_values: dict[str, dict[str, float]] | None = None, caption: str = "") -> str:
+    """Rows = categories; per method our mean (and the paper's, when given)."""
+    cases = common_cases(by_label, labels)
+    per = {lab: per_category(cases.get(lab, []), metric) for lab in labels}
+    cats = sorted({c for p in per.values() for c in p})
+    if not cats:
+        return ""
+    head = "".join(f"<th>{E(name(lab))}</th>" + ("<th class='paper'>paper</th>" if paper_values is not None else "")
+                   for lab in labels)
+    body = []
+    for c in [*cats, "mean"]:
+        cells = []
+        values = {lab: (float(np.mean(list(per[lab].values()))) if c == "mean" and per[lab] else per[lab].get(c))
+                  for lab in labels}
+        r = ranks({k: v for k, v in values.items() if v is not None}, metric)
+        for lab in labels:
+            best = " class='best'" if r.get(lab) == 1 else ""
+            cells.append(f"<td{best}>{fmt(values[lab], digits(metric))}</td>")
+            if paper_values is not None:
+                cells.append(f"<td class='paper'>{fmt(paper_values.get(lab, {}).get(c), 3)}</td>")
+        body.append(f"<tr><th>{E(c)}</th>{''.join(cells)}</tr>")
+    cap = f"<caption>{E(caption)}</caption>" if caption else ""
+    return f"<table>{cap}<thead><tr><th>category</th>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+
+
+def _mean(rows: Sequence[ResultRow], metric: str) -> float:
+    return stat(rows, metric).mean if rows else float("nan")
+
+
+def _load_mesh(path: str) -> trimesh.Trimesh | None:
+    try:
+        mesh = trimesh.load(path, force="mesh", process=False)
+        return mesh if len(mesh.faces) else None
+    except Exception:
+        return None
+
+
+def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: Page, count: int = 1) -> str:
+    """Example reconstructions (the first ``count`` common cases) beside the ground truth."""
+    cases = common_cases(by_label, labels)
+    if not cases:
+        return ""
+    first = next(iter(cases.values()))
+    out = []
+    for row in sorted(first, key=lambda r: (r.category, r.shape_id))[:: max(1, len(first) // max(count, 1))][:count]:
+        items: list[tuple[str, trimesh.Trimesh | None]] = [
+            ("ground truth", _load_mesh(str(Path(row.dataset) / row.category / row.shape_id / "mesh.ply")))]
+        for lab in labels:
+            match = [r for r in cases.get(lab, []) if r.category == row.category and r.shape_id == row.shape_id]
+            mesh = _load_mesh(match[0].mesh_path) if match and match[0].mesh_path else None
+            iou = f" · IoU {match[0].metrics['iou']:.3f}" if match else ""
+            items.append((f"{name(lab)}{iou}", mesh))
+        page.figures += 1
+        out.append(f"<figure><figcaption>{E(row.category)}/{E(row.shape_id)} (drag to rotate, wheel to zoom; "
+                   f"all views turn together)</figcaption>{viewer_figure(items, f'fig{page.figures}', size=165)}</figure>")
+    return "".join(out)
+
+
+def _verdict(ok: bool | None) -> str:
+    return "not run" if ok is None else ("supported" if ok else "not supported")
+
+
+# ---- sections -------------------------------------------------------------------------------------------
+
+def section_table1(groups, page: Page) -> str:
+    labels = ("spsr", "onet", "conv_onet", "conv_onet_pm", "ns", "nkf")
+    parts = []
+    wins = []
+    for noise in NOISE_LEVELS:
+        exp = groups.get(f"table1/noise={noise:g}")
+        if not exp:
+            page.missing.append(f"Table 1 at noise {noise:g}")
+            continue
+        ref = {m: {k: v[0] for k, v in paper.TABLE1[noise][m].items()} for m in paper.TABLE1[noise]}
+        parts.append(method_table(exp, labels, TABLE_METRICS, ref, f"noise σ = {noise:g}"))
+        cases = common_cases(exp, labels)
+        iou = {lab: _mean(cases.get(lab, []), "iou") for lab in labels}
+        others = [v for k, v in iou.items() if k != "nkf" and np.isfinite(v)]
+        if np.isfinite(iou.get("nkf", np.nan)) and others:
+            wins.append((noise, iou["nkf"] > max(others), iou["nkf"], max(others), iou.get("ns", np.nan)))
+        per_ref = {m: {c: v["iou"] for c, v in paper.TABLE8[noise][m].items()} for m in paper.TABLE8[noise]}
+        parts.append("<details><summary>per category IoU (Table 8)</summary>"
+                     + category_table(exp, labels, "iou", per_ref, f"IoU per category, noise σ = {noise:g}")
+                     + "</details>")
+        if noise == 0.0:
+            parts.append(viewers(exp, labels, page, 2))
+    ok = all(w[1] for w in wins) if wins else None
+    evidence = "; ".join(f"σ={n:g}: NKF {a:.3f} vs best other {b:.3f} (NS {c:.3f})" for n, _, a, b, c in wins)
+    page.claims.append(("NKF has the best IoU of all methods at every noise level (Table 1; paper: 0.949 / "
+                        "0.914 / 0.883 vs next best 0.864 / 0.847 / 0.866).", _verdict(ok), evidence))
+    ns_win = [w for w in wins if w[0] == 0.0]
+    page.claims.append(("NKF improves on Neural Splines' IoU from 1k noise-free points (paper 0.949 vs 0.864).",
+                        _verdict(ns_win[0][2] > ns_win[0][4] if ns_win else None),
+                        f"NKF {ns_win[0][2]:.3f} vs NS {ns_win[0][4]:.3f}" if ns_win else ""))
+    return "".join(parts)
+
+
+def section_table2(groups, page: Page) -> str:
+    exp = groups.get("table2/partial")
+    if not exp:
+        page.missing.append("Table 2 (completion)")
+        page.claims.append(("NKF completes partial clouds with a better IoU than Conv-OccNet (Table 2).",
+                            "not run", ""))
+        return ""
+    labels = ("conv_onet", "nkf")
+    ref = {m: {k: v[0] for k, v in paper.TABLE2[m].items()} for m in paper.TABLE2}
+    cases = common_cases(exp, labels)
+    a, b = _mean(cases.get("nkf", []), "iou"), _mean(cases.get("conv_onet", []), "iou")
+    page.claims.append(("NKF completes partial clouds with a better IoU than Conv-OccNet (paper 0.819 vs 0.770).",
+                        _verdict(a > b if np.isfinite(a) and np.isfinite(b) else None), f"NKF {a:.3f} vs {b:.3f}"))
+    per_ref = {"conv_onet": {c: v["iou"] for c, v in paper.TABLE9["conv_onet_pm"].items()},
+               "nkf": {c: v["iou"] for c, v in paper.TABLE9["nkf"].items()}}
+    return (method_table(exp, labels, TABLE_METRICS, ref, "partial input (≤ 50 % of the surface)")
+            + "<p class='note'>The paper trains one model per category; this preset trains one model over all "
+              "categories. The paper's per-category completion baseline is Conv-OccNet*; ours is Conv-OccNet.</p>"
+            + "<details><summary>per category IoU (Table 9)</summary>"
+            + category_table(exp, labels, "iou", per_ref) + "</details>" + viewers(exp, labels, page))
+
+
+def section_table3(groups, page: Page) -> str:
+    exp = groups.get("table3/unseen")
+    if not exp:
+        page.missing.append("Table 3 (out of category)")
+        page.claims.append(("Out of category, NKF loses about 1 % IoU while learned baselines lose 5-20 % "
+                            "(Table 3).", "not run", ""))
+        return ""
+    labels = ("onet", "conv_onet", "conv_onet_pm", "ns", "nkf")
+    all_cat = groups.get("table1/noise=0", {})
+    cats = {r.category for rows in exp.values() for r in rows}
+    rows = []
+    drops = {}
+    cases = common_cases(exp, labels)
+    for lab in labels:
+        ours = _mean(cases.get(lab, []), "iou")
+        ref_rows = [r for r in all_cat.get(lab, []) if r.category in cats]
+        base = _mean(ref_rows, "iou")
+        drops[lab] = (ours - base) / base if np.isfinite(base) and base > 0 else float("nan")
+        pv, pb = paper.TABLE3.get(lab, {}).get("iou", (None, None))
+        rows.append(f"<tr><th>{E(name(lab))}</th><td>{fmt(ours)}</td><td>{fmt(base)}</td>"
+                    f"<td>{fmt(100 * drops[lab], 1)} %</td><td class='paper'>{fmt(pv)}</td>"
+                    f"<td class='paper'>{fmt(None if pb is None else 100 * pb, 1)} %</td></tr>")
+    table = ("<table><caption>IoU on the unseen categories; change versus the all-category model on the same "
+             "shapes</caption><thead><tr><th>method</th><th>IoU</th><th>all-category model</th><th>change</th>"
+             "<th class='paper'>paper IoU</th><th class='paper'>paper change</th></tr></thead><tbody>"
+             + "".join(rows) + "</tbody></table>")
+    learned = [drops[k] for k in ("onet", "conv_onet", "conv_onet_pm") if np.isfinite(drops[k])]
+    ok = None
+    if np.isfinite(drops["nkf"]) and learned:
+        ok = drops["nkf"] > min(learned) and drops["nkf"] > -0.05
+    page.claims.append(("Out of category, NKF loses about 1 % IoU while learned baselines lose 5-20 % (Table 3).",
+                        _verdict(ok), "; ".join(f"{name(k)} {100 * v:.1f} %" for k, v in drops.items()
+                                                if np.isfinite(v))))
+    ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
+    return (table + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
+            + f"<p class='note'>trained on {E(', '.join(SEEN))}; tested on "
+              f"{E(', '.join(c for c in UNSEEN if c in cats))}</p>" + viewers(exp, labels, page))
+
+
+def section_table4(groups, page: Page) -> str:
+    exp = groups.get("table4/rooms")
+    if not exp:
+        page.missing.append("Table 4 (scenes)")
+        page.claims.append(("On scenes NKF has about half the Chamfer distance of the next best method (Table 4).",
+                            "not run", ""))
+        return ""
+    labels = ("conv_onet_walls", "conv_onet_no_walls", "spsr", "ns", "nkf")
+    key = {"conv_onet_walls": "conv_onet_walls", "conv_onet_no_walls": "conv_onet_no_walls"}
+    ref = {key.get(lab, lab): {"chamfer": v.get("chamfer"), "normal_consistency": v.get("normal_consistency")}
+           for lab, v in paper.TABLE4.items()}
+    cases = common_cases(exp, labels)
+    cd = {lab: _mean(cases.get(lab, []), "chamfer_l1") for lab in labels}
+    others = [v for k, v in cd.items() if k != "nkf" and np.isfinite(v)]
+    ok = (cd["nkf"] < min(others)) if np.isfinite(cd.get("nkf", np.nan)) and others else None
+    page.claims.append(("On scenes NKF has the lowest Chamfer distance, about half the next best (Table 4).",
+                        _verdict(ok), ", ".join(f"{name(k)} {v:.4f}" for k, v in cd.items() if np.isfinite(v))))
+    points = next(iter(exp.values()))[0].input.get("n_points")
+    return (method_table(exp, labels, ("chamfer_l1", "normal_consistency", "iou", "fscore_1"), ref,
+                         f"synthetic rooms, {points} input points (paper: ScanNet, 10 000)")
+            + viewers(exp, labels, page))
+
+
+def section_table5(groups, page: Page) -> str:
+    exp = groups.get("table5/ablation")
+    if not exp:
+        page.missing.append("Table 5 (ablation)")
+        page.claims.append(("The L1 surface loss helps at every feature dimension (Table 5).", "not run", ""))
+        return ""
+    labels = [f"nkf_d{d}_{s}" for s in ("nol1", "l1") for d in FEATURE_DIMS]
+    cases = common_cases(exp, labels)
+    rows, helped = [], []
+    for with_l1 in (False, True):
+        cells = []
+        for d in FEATURE_DIMS:
+            v = _mean(cases.get(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", []), "iou")
+            cells.append(f"<td>{fmt(v)}</td><td class='paper'>{fmt(paper.TABLE5[with_l1][d])}</td>")
+        rows.append(f"<tr><th>{'with' if with_l1 else 'without'} L1</th>{''.join(cells)}</tr>")
+    for d in FEATURE_DIMS:
+        a = _mean(cases.get(f"nkf_d{d}_l1", []), "iou")
+        b = _mean(cases.get(f"nkf_d{d}_nol1", []), "iou")
+        if np.isfinite(a) and np.isfinite(b):
+            helped.append((d, a > b, a, b))
+    page.claims.append(("The L1 surface loss helps at every feature dimension (Table 5).",
+                        _verdict(all(h[1] for h in helped) if helped else None),
+                        "; ".join(f"d={d}: {a:.3f} vs {b:.3f}" for d, _, a, b in helped)))
+    head = "".join(f"<th>d = {d}</th><th class='paper'>paper</th>" for d in FEATURE_DIMS)
+    return (f"<table><caption>mean IoU</caption><thead><tr><th></th>{head}</tr></thead>"
+            f"<tbody>{''.join(rows)}</tbody></table>")
+
+
+def section_table6(groups, page: Page) -> str:
+    exp = groups.get("table6/chairs")
+    if not exp:
+        page.missing.append("Table 6 (chairs only)")
+        page.claims.append(("A chairs-only model is only slightly worse than the all-category model (Table 6).",
+                            "not run", ""))
+        return ""
+    labels = ("nkf_chairs", "nkf")
+    ref = {"nkf_chairs": {c: v["iou"] for c, v in paper.TABLE6["chairs_only"].items()},
+           "nkf": {c: v["iou"] for c, v in paper.TABLE6["all"].items()}}
+    cases = common_cases(exp, labels)
+    a, b = _mean(cases.get("nkf_chairs", []), "iou"), _mean(cases.get("nkf", []), "iou")
+    ok = (b - a) < 0.05 if np.isfinite(a) and np.isfinite(b) else None
+    page.claims.append(("A chairs-only model is only slightly worse than the all-category model (paper IoU 0.929 vs "
+                        "0.949; here 'slightly' = less than 0.05).", _verdict(ok), f"{a:.3f} vs {b:.3f}"))
+    return (category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page))
+
+
+def section_table7(groups, page: Page) -> str:
+    stages = ("encoder", "solve", "evaluation", "marching_cubes")
+    cols = []
+    for title, key, ref in (("objects (Table 1, noise-free)", "table1/noise=0", "shapenet"),
+                            ("scenes (Table 4)", "table4/rooms", "scannet")):
+        rows = [r for r in groups.get(key, {}).get("nkf", []) if r.status == "ok"]
+        if not rows:
+            page.missing.append(f"Table 7 timings for {title}")
+            continue
+        med = {s: float(np.median([r.timings.get(s, np.nan) for r in rows])) * 1000 for s in stages}
+        device = rows[0].provenance.get("device", "")
+        paper_ms = paper.TABLE7[ref]
+        cells = "".join(f"<tr><th>{E(s)}</th><td>{fmt(med[s], 1)}</td>"
+                        f"<td class='paper'>{fmt(paper_ms.get({'evaluation': 'eval'}.get(s, s)), 1)}</td></tr>"
+                        for s in stages)
+        cols.append(f"<table><caption>{E(title)}: median ms over {len(rows)} shapes, "
+                    f"{rows[0].input.get('n_points')} points, {rows[0].input.get('resolution')}³ grid, "
+                    f"coarse-to-fine; {E(device)}</caption><thead><tr><th>stage</th><th>ours</th>"
+                    f"<th class='paper'>paper (GPU)</th></tr></thead><tbody>{cells}</tbody></table>")
+    if not cols:
+        return ""
+    settings = "; ".join(f"{k}: {v}" for k, v in paper.TABLE7_SETTINGS.items())
+    return "".join(cols) + f"<p class='note'>Paper: {E(settings)}</p>"
+
+
+def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for label, points in sorted(series.items()):
+        xs, ys = zip(*sorted(points))
+        ax.plot(xs, ys, "o--" if label.endswith("-1k") else "o-", label=name(label))
+    ax.set_xlabel("input points")
+    ax.set_ylabel("mean IoU")
+    ax.set_title(paper_note, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    svg = buf.getvalue()
+    return svg[svg.index("<svg"):]
+
+
+def section_fig9(groups, page: Page) -> str:
+    series: dict[str, list[tuple[int, float]]] = {}
+    for key, exp in groups.items():
+        if not key.startswith("fig9/points="):
+            continue
+        n = int(key.split("=")[1])
+        cases = common_cases(exp, list(exp))
+        for lab, rows in cases.items():
+            series.setdefault(lab, []).append((n, _mean(rows, "iou")))
+    if not series:
+        page.missing.append("Fig. 9 (density sweep)")
+        page.claims.append(("NKF does well sparse and dense and does not degrade away from its training density "
+                            "(Fig. 9).", "not run", ""))
+        return ""
+    own = dict(series.get("nkf", []))
+    fixed = dict(series.get("nkf-1k", []))
+    shared = sorted(set(own) & set(fixed))
+    gap = max((abs(own[n] - fixed[n]) for n in shared), default=float("nan"))
+    page.claims.append(("NKF trained at 1k points does about as well at other densities as NKF trained at each "
+                        "density (Fig. 9; here 'about' = within 0.03 IoU).",
+                        _verdict(gap < 0.03 if np.isfinite(gap) else None),
+                        f"largest gap {gap:.3f} over {shared}" if shared else "no density with both models"))
+    rows = "".join(f"<tr><th>{E(name(lab))}</th>" + "".join(f"<td>{fmt(v)}</td>" for _, v in sorted(pts)) + "</tr>"
+                   for lab, pts in sorted(series.items()))
+    ns = sorted({n for pts in series.values() for n, _ in pts})
+    return (f"<div class='plot'>{_svg_plot(series, 'procedural test shapes; -1k: trained on 1000 points')}</div>"
+            f"<table><caption>mean IoU</caption><thead><tr><th>method</th>"
+            + "".join(f"<th>{n}</th>" for n in ns) + f"</tr></thead><tbody>{rows}</tbody></table>")
+
+
+def section_weighted(groups, page: Page) -> str:
+    parts, wins = [], []
+    for noise in NOISE_LEVELS[1:]:
+        exp = groups.get(f"weighted/noise={noise:g}")
+        if not exp:
+            continue
+        labels = ("nkf", "nkf_weighted")
+        parts.append(method_table(exp, labels, TABLE_METRICS, None, f"noise σ = {noise:g}"))
+        cases = common_cases(exp, labels)
+        wins.append((noise, _mean(cases.get("nkf_weighted", []), "normal_consistency"),
+                     _mean(cases.get("nkf", []), "normal_consistency")))
+    if not parts:
+        page.missing.append("weighted vs unweighted")
+    valid = [w for w in wins if np.isfinite(w[1]) and np.isfinite(w[2])]
+    page.claims.append(("Learned point weights (eq. 13) give smoother surfaces under noise than the unweighted fit "
+                        "(Fig. 5/10; measured here by normal consistency).",
+                        _verdict(all(a > b for _, a, b in valid) if valid else None),
+                        "; ".join(f"σ={n:g}: {a:.3f} vs {b:.3f}" for n, a, b in valid)))
+    return "".join(parts)
+
+
+SECTIONS: tuple[tuple[str, str, Callable], ...] = (
+    ("table1", "Table 1 / 8 — single-object reconstruction", section_table1),
+    ("table2", "Table 2 / 9 — completion from partial clouds", section_table2),
+    ("table3", "Table 3 — out-of-category generalisation", section_table3),
+    ("table4", "Table 4 — scenes", section_table4),
+    ("table5", "Table 5 — ablation", section_table5),
+    ("table6", "Table 6 — chairs-only model", section_table6),
+    ("table7", "Table 7 — timings", section_table7),
+    ("fig9", "Figure 9 — input density", section_fig9),
+    ("weighted", "Weighted kernel ridge regression under noise", section_weighted),
+)
+
+STYLE = """
+body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1250px;padding:0 18px 40px;color:#222}
+h1{margin-bottom:0}h2{border-bottom:1px solid #ccc;padding-top:12px}
+.banner{background:#fff6d6;border:1px solid #e6cf7a;padding:8px 12px;border-radius:4px}
+table{border-collapse:collapse;margin:10px 0;font-size:13px}caption{text-align:left;font-weight:600;padding:4px 0}
+th,td{border:1px solid #ddd;padding:3px 7px;text-align:right;vertical-align:top}th{background:#f6f6f6}
+tbody th{text-align:left}.paper{color:#666;background:#fafafa}.best{font-weight:700;background:#eaf6ea}
+.sd{color:#888;font-size:11px}.ci{color:#999;font-size:10px}.na{color:#aaa}.note{color:#555;font-size:12px}
+.claims td{text-align:left}.supported{color:#17692a;font-weight:600}.not-supported{color:#a11;font-weight:600}
+.not-run{color:#888}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:650px;height:auto}
+footer{margin-top:30px;font-size:12px;color:#555;border-top:1px solid #ccc}
+"""
+
+
+def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
+    commits = sorted({r.provenance.get("git_commit", "?") for r in rows})
+    devices = sorted({r.provenance.get("device", "?") for r in rows})
+    packages = rows[-1].provenance.get("packages", {}) if rows else {}
+    dates = sorted(r.created for r in rows if r.created)
+    datasets = sorted({r.dataset for r in rows})
+    generator = []
+    for d in datasets:
+        try:
+            manifest = json.loads((Path(d) / "dataset.json").read_text())
+            generator.append(f"{d}: generator {manifest.get('generator_version', '?')}, seed {manifest.get('seed', '?')}")
+        except (OSError, ValueError):
+            generator.append(f"{d}: dataset.json not found")
+    preset = plan.get("preset", {}).get("name", "unknown")
+    missing = "".join(f"<li>{E(m)}</li>" for m in page.missing) or "<li>nothing: every section has rows</li>"
+    return (f"<footer><h3>Provenance</h3><ul><li>preset: {E(str(preset))}</li>"
+            f"<li>data: {E('; '.join(generator))}</li>"
+            f"<li>code: {E(', '.join(commits))}</li><li>hardware: {E(' | '.join(devices))}</li>"
+            f"<li>packages: {E(', '.join(f'{k} {v}' for k, v in packages.items()))}</li>"
+            f"<li>rows: {len(rows)}, written {E(dates[0] if dates else '?')} to {E(dates[-1] if dates else '?')}</li>"
+            f"<li>report built {E(dt.datetime.now(dt.timezone.utc).isoformat(timespec='seconds'))}</li></ul>"
+            f"<h3>Not run</h3><ul>{missing}</ul><p>{E(PROCEDURAL)}</p><p>Paper: {E(paper.PAPER)}</p></footer>")
+
+
+def build_report(results: Path, out: Path) -> Path:
+    """Write ``out/index.html`` from ``results`` (a folder with results.sqlite, or the .sqlite file)."""
+    results = Path(results)
+    db = results / "results.sqlite" if results.is_dir() else results
+    if not db.is_file():
+        raise FileNotFoundError(f"{results}: no results.sqlite; run `nkf-bench reproduce` or `nkf-bench run` first")
+    with ResultStore(db) as store:
+        rows = store.rows()
+    if not rows:
+        raise ValueError(f"{db}: holds no result rows")
+    plan_path = db.parent / "plan.json"
+    plan = json.loads(plan_path.read_text()) if plan_path.is_file() else {}
+    groups = group(rows)
+    page = Page([], [], [])
+    toc = []
+    for key, title, section in SECTIONS:
+        body = section(groups, page)
+        if body:
+            toc.append(f"<li><a href='#{key}'>{E(title)}</a></li>")
+            page.sections.append(f"<section id='{key}'><h2>{E(title)}</h2>{body}</section>")
+    other = sorted(k for k in groups if not any(k.startswith(s[0] + "/") for s in SECTIONS))
+    for key in other:
+        exp = groups[key]
+        labels = sorted(exp)
+        page.sections.append(f"<section><h2>{E(key)}</h2>{method_table(exp, labels, TABLE_METRICS)}"
+                             f"{category_table(exp, labels, 'iou')}{viewers(exp, labels, page)}</section>")
+        toc.append(f"<li>{E(key)}</li>")
+    claims = "".join(f"<tr><td>{E(c)}</td><td class='{v.replace(' ', '-')}'>{E(v)}</td><td>{E(ev)}</td></tr>"
+                     for c, v, ev in page.claims)
+    doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>NKF reproduction leaderboard</title>"
+           f"<script>{error_hook_script()}</script><style>{STYLE}</style></head><body>"
+           f"<h1>Neural Kernel Fields: reproduction leaderboard</h1>"
+           f"<p class='banner'>{E(PROCEDURAL)} Cells: class mean ± std over shapes, [95 % bootstrap interval] · "
+           f"rank; grey columns are the paper's numbers.</p><ul>{''.join(toc)}</ul>"
+           f"<section id='claims'><h2>The paper's claims, checked on this run</h2><table class='claims'><thead><tr>"
+           f"<th>claim</th><th>verdict</th><th>our numbers</th></tr></thead><tbody>{claims}</tbody></table></section>"
+           f"{''.join(page.sections)}{_footer(rows, plan, page)}<script>{viewer_script()}</script></body></html>")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "index.html", doc)
+    return out / "index.html"

@@ -1,0 +1,160 @@
+"""`nkf-bench reproduce`: data, training and evaluation for the paper's experiments, resumably.
+
+Layout under ``out`` (default ``results/<preset>``):
+
+    results.sqlite        every evaluated row (the runner skips rows already stored)
+    meshes/               predicted meshes, by experiment / method / category
+    models/<job key>/     trained models (``model.pt`` when finished, ``last.pt`` while training)
+    plan.json             the experiments, jobs and checkpoints of the last call
+    report/               the HTML report (``nkf-bench report``)
+
+Datasets go to ``<data>/<preset>`` (built with the datagen preset of the same
+name) and, for the wall-free scene models, ``<data>/<preset>-rooms-nowalls``.
+Every stage skips finished work, so rerunning after a kill continues.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from benchmarks.experiments import Experiment, ModelJob, Preset, experiments, jobs
+from benchmarks.methods import CHECKPOINTS, MODELS
+from benchmarks.runner import RunConfig, run
+from data_gen.dataset import PRESETS as DATA_PRESETS
+from data_gen.dataset import SplitCounts, build_dataset
+from data_gen.files import dumps_json, write_text_atomic
+from nkf.extraction import ExtractionConfig
+from nkf.learned import config_with_overrides
+from nkf.train import TrainConfig, train
+
+Log = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class Paths:
+    """Where a reproduction reads and writes."""
+
+    out: Path
+    objects: Path
+    nowalls: Path
+
+    @staticmethod
+    def of(preset: Preset, out: Path | None, data: Path) -> "Paths":
+        out = Path(out) if out else Path("results") / preset.name
+        return Paths(out, Path(data) / preset.dataset, Path(data) / f"{preset.dataset}-rooms-nowalls")
+
+
+def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> None:
+    """Build (or finish) the datasets the preset needs."""
+    config = preset.data_config or DATA_PRESETS[preset.dataset]
+    summary = build_dataset(paths.objects, config)
+    log(f"data {paths.objects}: {summary.built} built, {summary.existing} present")
+    if summary.failures:
+        raise RuntimeError(f"{paths.objects}: {len(summary.failures)} shapes failed: {summary.failures[0]}")
+    if need_nowalls:
+        rooms = dataclasses.replace(config, categories=(), objects=SplitCounts(), walls="none",
+                                    rooms=SplitCounts(config.rooms.train, config.rooms.val, 0))
+        summary = build_dataset(paths.nowalls, rooms)
+        log(f"data {paths.nowalls}: {summary.built} built, {summary.existing} present")
+        if summary.failures:
+            raise RuntimeError(f"{paths.nowalls}: {len(summary.failures)} rooms failed: {summary.failures[0]}")
+
+
+def model_config(job: ModelJob) -> Any:
+    return config_with_overrides(MODELS[job.model].config_type, dict(job.overrides))
+
+
+def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int) -> TrainConfig:
+    spec = MODELS[job.model]
+    dataset = paths.nowalls if job.walls == "none" else paths.objects
+    return TrainConfig(
+        dataset=str(dataset), categories=job.categories, n_points=job.n_points, noise=job.noise,
+        partial=job.partial, steps=preset.steps[job.model], batch_shapes=preset.batch_shapes[job.model],
+        lr=preset.lr[job.model], l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight,
+        val_every=preset.val_every, checkpoint_every=min(50, preset.val_every), threads=threads)
+
+
+def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
+    """The shipped checkpoint that was trained exactly as ``job`` asks (on `quick`), if any."""
+    path = CHECKPOINTS / f"{job.model}.pt"
+    if not preset.shipped or not path.is_file() or job.walls != "random":
+        return None
+    meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
+    stored = meta["train_config"]
+    spec = MODELS[job.model]
+    wanted_l1 = spec.l1_weight if job.l1_weight is None else job.l1_weight
+    same = (meta["model"] == job.model
+            and meta["model_config"] == json.loads(json.dumps(dataclasses.asdict(model_config(job))))
+            and tuple(stored["categories"]) == job.categories and stored["noise"] == job.noise
+            and stored["partial"] == job.partial and stored["n_points"] == job.n_points
+            and stored["l1_weight"] == wanted_l1)
+    return path if same else None
+
+
+def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log: Log) -> Path:
+    """The checkpoint of ``job``: shipped, already trained, or trained now (resuming a killed run)."""
+    shipped = shipped_match(job, preset)
+    if shipped is not None:
+        return shipped
+    folder = paths.out / "models" / job.key
+    final = folder / "model.pt"
+    if final.is_file():
+        return final
+    log(f"train {job.key} ({preset.steps[job.model]} steps)")
+    torch.manual_seed(0)
+    config = model_config(job)
+    train(MODELS[job.model].build(config), job.model, config, train_config(job, preset, paths, threads), folder)
+    return final
+
+
+def run_experiment(exp: Experiment, preset: Preset, paths: Paths, checkpoints: dict[str, Path], log: Log) -> None:
+    """Evaluate every setting of ``exp`` (rows already stored are skipped)."""
+    for setting in exp.settings:
+        methods: dict[str, dict[str, Any]] = {}
+        aliases: dict[str, str] = {}
+        for entry in setting.entries:
+            overrides = dict(entry.overrides)
+            if entry.job is not None:
+                overrides["checkpoint"] = str(checkpoints[entry.job.key])
+            methods[entry.label] = overrides
+            aliases[entry.label] = entry.method
+        config = RunConfig(
+            dataset=paths.objects, split="test", categories=setting.categories, per_category=setting.per_category,
+            methods=methods, aliases=aliases, input=setting.input,
+            extraction=ExtractionConfig(resolution=preset.resolution), experiment=setting.experiment,
+            results=paths.out / "results.sqlite", meshes=paths.out / "meshes", metric_samples=preset.metric_samples)
+        summary = run(config)
+        log(f"{setting.experiment}: {summary.done} new rows, {summary.skipped} stored, {summary.failed} failed")
+
+
+def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
+              log: Log = print) -> dict[str, Any]:
+    """Data, models and rows for the experiments ``names`` (default all); returns the plan written."""
+    exps = experiments(preset, names)
+    needed = jobs(exps)
+    paths.out.mkdir(parents=True, exist_ok=True)
+    ensure_data(preset, paths, any(j.walls == "none" for j in needed), log)
+    checkpoints: dict[str, Path] = {}
+    plan = {"preset": dataclasses.asdict(preset), "experiments": [e.name for e in exps],
+            "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {}}
+
+    def write_plan() -> None:
+        write_text_atomic(paths.out / "plan.json", dumps_json(plan))
+
+    for job in needed:
+        checkpoints[job.key] = ensure_model(job, preset, paths, threads, log)
+        plan["jobs"][job.key] = {"checkpoint": str(checkpoints[job.key]),
+                                 "shipped": checkpoints[job.key].parent == CHECKPOINTS}
+        write_plan()
+    for exp in exps:
+        run_experiment(exp, preset, paths, checkpoints, log)
+    write_plan()
+    return plan
+

@@ -1,0 +1,165 @@
+"""Interactive 3D mesh views for the static HTML reports.
+
+The pages stay self-contained: mesh data is embedded as base64 in
+``<script type="application/json">`` blocks and drawn by a small WebGL viewer
+(``benchmarks/static/viewer.js``) that a page inlines once, via
+:func:`viewer_script`.  Nothing is fetched when a page is opened.
+
+A figure is a row of views that share one camera, so a reconstruction and the
+ground truth can be turned together::
+
+    page = f"<script>{viewer_script()}</script>" + viewer_figure(
+        [("ground truth", gt_mesh), ("NKF", nkf_mesh), ("SPSR", None)], figure_id="chair-3")
+"""
+from __future__ import annotations
+
+import base64
+import html
+import json
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+import trimesh
+
+DEFAULT_MAX_FACES = 15000
+_STYLE = (
+    "display:flex;flex-wrap:wrap;gap:10px;align-items:flex-start;margin:8px 0;"
+)
+_VIEW_STYLE = "margin:0;display:flex;flex-direction:column;align-items:center;"
+_CANVAS_STYLE = "display:block;background:#f0f0f0;border:1px solid #ddd;"
+_CAPTION_STYLE = "font:13px sans-serif;color:#333;margin-top:4px;max-width:{size}px;text-align:center;"
+
+
+def _is_empty(mesh: trimesh.Trimesh | None) -> bool:
+    return mesh is None or len(mesh.faces) == 0 or len(mesh.vertices) == 0
+
+
+def decimate(mesh: trimesh.Trimesh, max_faces: int = DEFAULT_MAX_FACES) -> trimesh.Trimesh:
+    """``mesh`` itself when it has at most ``max_faces`` faces, else a quadric-decimated copy.
+
+    The result is deterministic: the same input gives the same vertices and faces.
+    """
+    if max_faces < 1:
+        raise ValueError(f"max_faces must be positive, got {max_faces}")
+    if len(mesh.faces) <= max_faces:
+        return mesh
+    import pymeshlab
+
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int32)
+    target = max_faces
+    for _ in range(4):
+        meshset = pymeshlab.MeshSet()
+        meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=faces))
+        meshset.meshing_decimation_quadric_edge_collapse(
+            targetfacenum=target, preservenormal=True, autoclean=True)
+        result = meshset.current_mesh()
+        out_vertices, out_faces = result.vertex_matrix(), result.face_matrix()
+        if len(out_faces) <= max_faces:
+            break
+        # the collapse can stop a little above the target; aim lower and retry
+        target = max(1, int(target * max_faces / len(out_faces)) - 1)
+    else:
+        raise RuntimeError(f"could not decimate {len(mesh.faces)} faces to at most {max_faces}")
+    return trimesh.Trimesh(vertices=out_vertices, faces=out_faces, process=False)
+
+
+def _b64(array: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(array).tobytes()).decode("ascii")
+
+
+def mesh_payload(mesh: trimesh.Trimesh | None, max_faces: int = DEFAULT_MAX_FACES) -> dict:
+    """JSON-ready description of ``mesh`` for the viewer.
+
+    Keys: ``empty``, ``vertexCount``, ``faceCount``, ``positions`` (base64 of
+    little-endian float32 x, y, z per vertex), ``indices`` (base64 of little-endian
+    uint32, three per face) and ``bounds`` ([min xyz, max xyz], or None when empty).
+    Meshes above ``max_faces`` faces are decimated first (see :func:`decimate`).
+    A missing or face-less mesh gives an empty payload, shown as "no surface".
+    """
+    if _is_empty(mesh):
+        return {"empty": True, "vertexCount": 0, "faceCount": 0,
+                "positions": "", "indices": "", "bounds": None}
+    small = decimate(mesh, max_faces)
+    positions = np.asarray(small.vertices, dtype="<f4")
+    indices = np.asarray(small.faces, dtype="<u4")
+    if not np.all(np.isfinite(positions)):
+        raise ValueError("mesh has non-finite vertex coordinates")
+    return {
+        "empty": False,
+        "vertexCount": int(len(positions)),
+        "faceCount": int(len(indices)),
+        "positions": _b64(positions),
+        "indices": _b64(indices),
+        "bounds": [positions.min(axis=0).tolist(), positions.max(axis=0).tolist()],
+    }
+
+
+def decode_payload(payload: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`mesh_payload`: (float32 vertices (V, 3), uint32 faces (F, 3))."""
+    positions = np.frombuffer(base64.b64decode(payload["positions"]), dtype="<f4").reshape(-1, 3)
+    indices = np.frombuffer(base64.b64decode(payload["indices"]), dtype="<u4").reshape(-1, 3)
+    return positions, indices
+
+
+def script_json(value) -> str:
+    """``value`` as JSON that is safe inside a ``<script>`` element.
+
+    Every ``<``, ``>`` and ``&`` becomes a ``\\u`` escape, so neither ``</script>``
+    nor ``<!--`` can end or upset the element; JSON.parse gives back the same value.
+    """
+    text = json.dumps(value, separators=(",", ":"), allow_nan=False)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
+def _common_frame(payloads: list[dict]) -> dict:
+    boxes = [np.asarray(p["bounds"], dtype=np.float64) for p in payloads if not p["empty"]]
+    if not boxes:
+        return {"center": [0.0, 0.0, 0.0], "radius": 1.0}
+    low = np.min([b[0] for b in boxes], axis=0)
+    high = np.max([b[1] for b in boxes], axis=0)
+    radius = float(np.linalg.norm(high - low) / 2)
+    return {"center": ((low + high) / 2).tolist(), "radius": radius if radius > 0 else 1.0}
+
+
+def viewer_figure(items: list[tuple[str, trimesh.Trimesh | None]], figure_id: str,
+                  size: int = 220, *, max_faces: int = DEFAULT_MAX_FACES) -> str:
+    """HTML for a row of 3D views, one per ``(caption, mesh)``; ``None`` shows "no surface".
+
+    All views share one camera (dragging one turns them all) and one bounding box,
+    so the meshes appear at the same scale.  The page must include
+    :func:`viewer_script` once.
+    """
+    size = int(size)
+    if size < 16:
+        raise ValueError(f"size must be at least 16 pixels, got {size}")
+    payloads = [mesh_payload(mesh, max_faces) for _, mesh in items]
+    frame = _common_frame(payloads)
+    parts = [f'<div class="mv-figure" id="{html.escape(figure_id)}" data-mv-figure '
+             f'style="{_STYLE}">',
+             f'<script type="application/json" class="mv-frame">{script_json(frame)}</script>']
+    caption_style = _CAPTION_STYLE.format(size=size)
+    for index, ((caption, _), payload) in enumerate(zip(items, payloads)):
+        label = html.escape(str(caption))
+        data = dict(payload, caption=str(caption))
+        parts.append(
+            f'<figure class="mv-view" style="{_VIEW_STYLE}">'
+            f'<canvas class="mv-canvas" data-size="{size}" data-index="{index}" width="{size}" '
+            f'height="{size}" style="{_CANVAS_STYLE}width:{size}px;height:{size}px" '
+            f'role="img" aria-label="{label}" title="drag: rotate, wheel: zoom, double-click: reset">'
+            f'</canvas>'
+            f'<script type="application/json" class="mv-mesh">{script_json(data)}</script>'
+            f'<figcaption style="{caption_style}">{label}</figcaption>'
+            f'</figure>')
+    parts.append("</div>")
+    return "".join(parts)
+
+
+@lru_cache(maxsize=1)
+def viewer_script() -> str:
+    """Source of the viewer, to be placed once per page inside ``<script>...</script>``."""
+    source = resources.files("benchmarks").joinpath("static/viewer.js").read_text(encoding="utf-8")
+    if "</script" in source.lower() or "<!--" in source:
+        raise RuntimeError("viewer.js must not contain '</script' or '<!--' (it is inlined)")
+    return source

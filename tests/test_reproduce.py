@@ -1,0 +1,80 @@
+"""Every experiment end to end on a tiny preset: data, training, evaluation, report; then resume."""
+
+import dataclasses
+import json
+import os
+import sqlite3
+
+import pytest
+
+from benchmarks.browser import find_chromium, open_page
+from benchmarks.experiments import PRESETS, experiments, jobs
+from benchmarks.reproduce import Paths, reproduce, shipped_match
+from benchmarks.report import build_report
+from data_gen.dataset import DatasetConfig, SplitCounts
+from data_gen.shapefiles import SampleConfig
+
+TINY = dataclasses.replace(
+    PRESETS["smoke"], name="tiny", dataset="tiny", categories=("chair", "table"), resolution=32,
+    metric_samples=5000, steps={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 1},
+    batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 1}, val_every=1, densities=(250, 1000),
+    data_config=DatasetConfig(categories=("chair", "table"), objects=SplitCounts(1, 1, 1), rooms=SplitCounts(1, 1, 1),
+                              samples=SampleConfig(n_surface=20_000, n_uniform=20_000, n_near=20_000)))
+
+
+def test_jobs_are_shared_across_tables():
+    exps = experiments(PRESETS["quick"])
+    keys = [j.key for j in jobs(exps)]
+    assert len(keys) == len(set(keys))
+    # the noise-free all-category 1k NKF serves Tables 1, 5, 6 and Fig. 9 as one job
+    users = [e.name for e in exps for s in e.settings for en in s.entries
+             if en.job is not None and en.job.key == "nkf,all,noise=0,n=1000"]
+    assert {"table1", "table5", "table6", "fig9"} <= set(users)
+    with pytest.raises(KeyError, match="unknown experiment"):
+        experiments(PRESETS["quick"], ("table99",))
+
+
+def test_shipped_weights_stand_in_only_for_their_own_job():
+    exps = experiments(PRESETS["quick"])
+    matched = {j.key for j in jobs(exps) if shipped_match(j, PRESETS["quick"])}
+    assert "nkf,all,noise=0,n=1000" in matched
+    assert not any("noise=0.005" in k or "partial" in k or "n=250" in k for k in matched)
+    assert not any(shipped_match(j, PRESETS["full"]) for j in jobs(exps))
+
+
+def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
+    paths = Paths.of(TINY, tmp_path / "out", tmp_path / "data")
+    lines = []
+    reproduce(None, TINY, paths, log=lines.append)
+    db = paths.out / "results.sqlite"
+    with sqlite3.connect(db) as con:
+        experiments_stored = {r[0] for r in con.execute("select distinct experiment from results")}
+        count = con.execute("select count(*) from results").fetchone()[0]
+    assert {"table1/noise=0", "table1/noise=0.005", "table2/partial", "table3/unseen", "table4/rooms",
+            "table5/ablation", "table6/chairs", "fig9/points=250", "weighted/noise=0.0025"} <= experiments_stored
+    plan = json.loads((paths.out / "plan.json").read_text())
+    assert plan["jobs"]["nkf,all,noise=0,n=1000"]["shipped"] is True
+    assert (paths.out / "models" / "nkf,room,noise=0,n=1000,walls=none" / "model.pt").is_file()
+    # a rerun trains nothing and adds no rows
+    again = []
+    reproduce(None, TINY, paths, log=again.append)
+    assert not [line for line in again if line.startswith("train ")]
+    assert all(" 0 new rows" in line for line in again if "new rows" in line)
+    with sqlite3.connect(db) as con:
+        assert con.execute("select count(*) from results").fetchone()[0] == count
+    index = build_report(paths.out, paths.out / "report")
+    text = index.read_text()
+    for title in ("Table 1 / 8", "Table 2 / 9", "Table 3", "Table 4", "Table 5", "Table 6", "Table 7",
+                  "Figure 9", "Weighted", "claims", "Provenance", "not ShapeNet"):
+        assert title in text, title
+    assert "<svg" in text and "0.949" in text  # the plot, and the paper's NKF IoU beside ours
+    # and in a real browser: no console errors, the tables and the plot are there, the viewers draw
+    if find_chromium() is None:
+        if os.geteuid() != 0:
+            pytest.skip("chromium is not installed (as root, `make browser` installs it)")
+        pytest.fail("chromium is missing: run `make browser`")
+    page = open_page(index, screenshot=tmp_path / "report.png", width=1300, height=2400)
+    assert page.console_errors == []
+    assert page.dom.count("<table") >= 12 and page.dom.count("<svg") >= 1
+    assert int(page.dataset["viewersDrawn"]) >= 2  # at least the ground truth and one method
+    assert (tmp_path / "report.png").stat().st_size > 20_000
