@@ -21,9 +21,8 @@ RESULTS ?= results/demo
 demo: $(STAMP)
 	$(BIN)/nkf-bench datagen --preset smoke --out $(DATA)
 	$(BIN)/nkf-bench datagen preview --data $(DATA) --out $(DATA)/preview.png
-	$(BIN)/nkf-bench run --dataset $(DATA) --methods nkf,ns,spsr,conv_onet,onet --split test --points 1000 --noise 0.0 \
-		--experiment demo --results $(RESULTS)/results.sqlite --meshes-out $(RESULTS)/meshes
-	@echo "preview: $(DATA)/preview.png  results: $(RESULTS)/results.sqlite  meshes: $(RESULTS)/meshes"
+	$(BIN)/nkf-bench --no-progress reproduce all --preset smoke --data $(dir $(DATA)) --out $(RESULTS)
+	@echo "preview: $(DATA)/preview.png  results: $(RESULTS)/results.sqlite  report: $(RESULTS)/report/index.html"
 
 # headless Chromium for the report-page tests; installed with apt when missing and
 # running as root, otherwise those tests are skipped

@@ -295,6 +295,14 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
         from benchmarks.report import build_report
 
         index = build_report(paths.out, paths.out / "report")
+        from benchmarks.store import ResultStore
+        from benchmarks.tables import category_table
+
+        with ResultStore(paths.out / "results.sqlite") as store:
+            rows = store.rows(experiment="table1/noise=0")
+        if rows:
+            print("Table 1, noise-free (procedural data):")
+            print(category_table(rows))
         print(f"report: {index}")
     return 0
 

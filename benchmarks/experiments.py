@@ -40,6 +40,10 @@ class Preset:
     fig9_per_category: test shapes per category of the sweep (it multiplies every other cost).
     shipped: whether the shipped weights (trained on `quick`) may stand in for matching jobs.
     data_config: the dataset to build instead of the datagen preset named ``dataset`` (e.g. a tiny one).
+    finetune_steps: when set, a job that differs from the all-category noise-free 1k model of its kind
+        only in the inputs it sees (noise, partial, density) or in learned point weights starts from that
+        model's weights and trains this many steps, instead of ``steps`` from scratch (a CPU budget
+        measure; jobs on other categories never start from weights that saw their test categories).
     """
 
     name: str
@@ -59,6 +63,7 @@ class Preset:
     fig9_per_category: int | None
     shipped: bool
     data_config: DatasetConfig | None = None
+    finetune_steps: dict[str, int] | None = None
 
 
 PRESETS: dict[str, Preset] = {
@@ -69,15 +74,15 @@ PRESETS: dict[str, Preset] = {
         batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 2},
         lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=4,
         densities=(250, 1000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=1,
-        shipped=True),
+        shipped=True, finetune_steps={"nkf": 2, "conv_onet": 2, "conv_onet_pm": 2, "onet": 2}),
     "quick": Preset(
-        name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
+        name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=3, rooms=5,
         resolution=128, metric_samples=100_000, scene_points=3000,
         steps={"nkf": 750, "conv_onet": 1000, "conv_onet_pm": 1000, "onet": 2500},
         batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16},
         lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=50,
-        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=3,
-        shipped=True),
+        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=2,
+        shipped=True, finetune_steps={"nkf": 250, "conv_onet": 300, "conv_onet_pm": 300, "onet": 500}),
     "full": Preset(
         name="full", dataset="full", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
         resolution=128, metric_samples=100_000, scene_points=10_000,
@@ -121,6 +126,15 @@ class ModelJob:
         if self.walls != "random":
             parts.append(f"walls={self.walls}")
         return ",".join(parts)
+
+
+def finetune_base(job: ModelJob) -> ModelJob | None:
+    """The all-category noise-free 1k job that ``job`` may start from, or None (see Preset.finetune_steps)."""
+    rest = tuple((k, v) for k, v in job.overrides if k != "weighted")
+    base = ModelJob(job.model, rest, l1_weight=job.l1_weight)
+    if job.categories or job.walls != "random" or job == base:
+        return None
+    return base
 
 
 @dataclass(frozen=True)

@@ -154,12 +154,31 @@ def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: P
             items.append((f"{name(lab)}{iou}", mesh))
         page.figures += 1
         out.append(f"<figure><figcaption>{E(row.category)}/{E(row.shape_id)} (drag to rotate, wheel to zoom; "
-                   f"all views turn together)</figcaption>{viewer_figure(items, f'fig{page.figures}', size=165)}</figure>")
+                   f"all views turn together)</figcaption>{viewer_figure(items, f'fig{page.figures}', size=165, max_faces=4000)}</figure>")
     return "".join(out)
 
 
 def _verdict(ok: bool | None) -> str:
     return "not run" if ok is None else ("supported" if ok else "not supported")
+
+
+CLAIM = {
+    "table2": "NKF completes partial clouds with a better IoU than Conv-OccNet (paper 0.819 vs 0.770).",
+    "table3": "Out of category, NKF loses about 1 % IoU while learned baselines lose 5-20 % (Table 3).",
+    "table4": "On scenes NKF has the lowest Chamfer distance, about half the next best (Table 4).",
+    "table5": "The L1 surface loss helps at every feature dimension (Table 5).",
+    "table6": "A chairs-only model is only slightly worse than the all-category model (paper IoU 0.929 vs "
+              "0.949; here 'slightly' = less than 0.05).",
+    "fig9": "NKF trained at 1k points does about as well at other densities as NKF trained at each density "
+            "(Fig. 9; here 'about' = within 0.03 IoU).",
+}
+
+
+def _absent(page: Page, what: str, claim: str) -> str:
+    """Record a section without rows: listed as not run, and its claim as not checked."""
+    page.missing.append(what)
+    page.claims.append((CLAIM[claim], "not run", ""))
+    return ""
 
 
 # ---- sections -------------------------------------------------------------------------------------------
@@ -200,16 +219,12 @@ def section_table1(groups, page: Page) -> str:
 def section_table2(groups, page: Page) -> str:
     exp = groups.get("table2/partial")
     if not exp:
-        page.missing.append("Table 2 (completion)")
-        page.claims.append(("NKF completes partial clouds with a better IoU than Conv-OccNet (Table 2).",
-                            "not run", ""))
-        return ""
+        return _absent(page, "Table 2 (completion)", "table2")
     labels = ("conv_onet", "nkf")
     ref = {m: {k: v[0] for k, v in paper.TABLE2[m].items()} for m in paper.TABLE2}
     cases = common_cases(exp, labels)
     a, b = _mean(cases.get("nkf", []), "iou"), _mean(cases.get("conv_onet", []), "iou")
-    page.claims.append(("NKF completes partial clouds with a better IoU than Conv-OccNet (paper 0.819 vs 0.770).",
-                        _verdict(a > b if np.isfinite(a) and np.isfinite(b) else None), f"NKF {a:.3f} vs {b:.3f}"))
+    page.claims.append((CLAIM["table2"], _verdict(a > b if np.isfinite(a) and np.isfinite(b) else None), f"NKF {a:.3f} vs {b:.3f}"))
     per_ref = {"conv_onet": {c: v["iou"] for c, v in paper.TABLE9["conv_onet_pm"].items()},
                "nkf": {c: v["iou"] for c, v in paper.TABLE9["nkf"].items()}}
     return (method_table(exp, labels, TABLE_METRICS, ref, "partial input (≤ 50 % of the surface)")
@@ -222,10 +237,7 @@ def section_table2(groups, page: Page) -> str:
 def section_table3(groups, page: Page) -> str:
     exp = groups.get("table3/unseen")
     if not exp:
-        page.missing.append("Table 3 (out of category)")
-        page.claims.append(("Out of category, NKF loses about 1 % IoU while learned baselines lose 5-20 % "
-                            "(Table 3).", "not run", ""))
-        return ""
+        return _absent(page, "Table 3 (out of category)", "table3")
     labels = ("onet", "conv_onet", "conv_onet_pm", "ns", "nkf")
     all_cat = groups.get("table1/noise=0", {})
     cats = {r.category for rows in exp.values() for r in rows}
@@ -249,8 +261,7 @@ def section_table3(groups, page: Page) -> str:
     ok = None
     if np.isfinite(drops["nkf"]) and learned:
         ok = drops["nkf"] > min(learned) and drops["nkf"] > -0.05
-    page.claims.append(("Out of category, NKF loses about 1 % IoU while learned baselines lose 5-20 % (Table 3).",
-                        _verdict(ok), "; ".join(f"{name(k)} {100 * v:.1f} %" for k, v in drops.items()
+    page.claims.append((CLAIM["table3"], _verdict(ok), "; ".join(f"{name(k)} {100 * v:.1f} %" for k, v in drops.items()
                                                 if np.isfinite(v))))
     ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
     return (table + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
@@ -261,10 +272,7 @@ def section_table3(groups, page: Page) -> str:
 def section_table4(groups, page: Page) -> str:
     exp = groups.get("table4/rooms")
     if not exp:
-        page.missing.append("Table 4 (scenes)")
-        page.claims.append(("On scenes NKF has about half the Chamfer distance of the next best method (Table 4).",
-                            "not run", ""))
-        return ""
+        return _absent(page, "Table 4 (scenes)", "table4")
     labels = ("conv_onet_walls", "conv_onet_no_walls", "spsr", "ns", "nkf")
     key = {"conv_onet_walls": "conv_onet_walls", "conv_onet_no_walls": "conv_onet_no_walls"}
     ref = {key.get(lab, lab): {"chamfer": v.get("chamfer"), "normal_consistency": v.get("normal_consistency")}
@@ -273,8 +281,7 @@ def section_table4(groups, page: Page) -> str:
     cd = {lab: _mean(cases.get(lab, []), "chamfer_l1") for lab in labels}
     others = [v for k, v in cd.items() if k != "nkf" and np.isfinite(v)]
     ok = (cd["nkf"] < min(others)) if np.isfinite(cd.get("nkf", np.nan)) and others else None
-    page.claims.append(("On scenes NKF has the lowest Chamfer distance, about half the next best (Table 4).",
-                        _verdict(ok), ", ".join(f"{name(k)} {v:.4f}" for k, v in cd.items() if np.isfinite(v))))
+    page.claims.append((CLAIM["table4"], _verdict(ok), ", ".join(f"{name(k)} {v:.4f}" for k, v in cd.items() if np.isfinite(v))))
     points = next(iter(exp.values()))[0].input.get("n_points")
     return (method_table(exp, labels, ("chamfer_l1", "normal_consistency", "iou", "fscore_1"), ref,
                          f"synthetic rooms, {points} input points (paper: ScanNet, 10 000)")
@@ -284,9 +291,7 @@ def section_table4(groups, page: Page) -> str:
 def section_table5(groups, page: Page) -> str:
     exp = groups.get("table5/ablation")
     if not exp:
-        page.missing.append("Table 5 (ablation)")
-        page.claims.append(("The L1 surface loss helps at every feature dimension (Table 5).", "not run", ""))
-        return ""
+        return _absent(page, "Table 5 (ablation)", "table5")
     labels = [f"nkf_d{d}_{s}" for s in ("nol1", "l1") for d in FEATURE_DIMS]
     cases = common_cases(exp, labels)
     rows, helped = [], []
@@ -301,8 +306,7 @@ def section_table5(groups, page: Page) -> str:
         b = _mean(cases.get(f"nkf_d{d}_nol1", []), "iou")
         if np.isfinite(a) and np.isfinite(b):
             helped.append((d, a > b, a, b))
-    page.claims.append(("The L1 surface loss helps at every feature dimension (Table 5).",
-                        _verdict(all(h[1] for h in helped) if helped else None),
+    page.claims.append((CLAIM["table5"], _verdict(all(h[1] for h in helped) if helped else None),
                         "; ".join(f"d={d}: {a:.3f} vs {b:.3f}" for d, _, a, b in helped)))
     head = "".join(f"<th>d = {d}</th><th class='paper'>paper</th>" for d in FEATURE_DIMS)
     return (f"<table><caption>mean IoU</caption><thead><tr><th></th>{head}</tr></thead>"
@@ -312,18 +316,14 @@ def section_table5(groups, page: Page) -> str:
 def section_table6(groups, page: Page) -> str:
     exp = groups.get("table6/chairs")
     if not exp:
-        page.missing.append("Table 6 (chairs only)")
-        page.claims.append(("A chairs-only model is only slightly worse than the all-category model (Table 6).",
-                            "not run", ""))
-        return ""
+        return _absent(page, "Table 6 (chairs only)", "table6")
     labels = ("nkf_chairs", "nkf")
     ref = {"nkf_chairs": {c: v["iou"] for c, v in paper.TABLE6["chairs_only"].items()},
            "nkf": {c: v["iou"] for c, v in paper.TABLE6["all"].items()}}
     cases = common_cases(exp, labels)
     a, b = _mean(cases.get("nkf_chairs", []), "iou"), _mean(cases.get("nkf", []), "iou")
     ok = (b - a) < 0.05 if np.isfinite(a) and np.isfinite(b) else None
-    page.claims.append(("A chairs-only model is only slightly worse than the all-category model (paper IoU 0.929 vs "
-                        "0.949; here 'slightly' = less than 0.05).", _verdict(ok), f"{a:.3f} vs {b:.3f}"))
+    page.claims.append((CLAIM["table6"], _verdict(ok), f"{a:.3f} vs {b:.3f}"))
     return (category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page))
 
 
@@ -385,17 +385,12 @@ def section_fig9(groups, page: Page) -> str:
         for lab, rows in cases.items():
             series.setdefault(lab, []).append((n, _mean(rows, "iou")))
     if not series:
-        page.missing.append("Fig. 9 (density sweep)")
-        page.claims.append(("NKF does well sparse and dense and does not degrade away from its training density "
-                            "(Fig. 9).", "not run", ""))
-        return ""
+        return _absent(page, "Fig. 9 (density sweep)", "fig9")
     own = dict(series.get("nkf", []))
     fixed = dict(series.get("nkf-1k", []))
     shared = sorted(set(own) & set(fixed))
     gap = max((abs(own[n] - fixed[n]) for n in shared), default=float("nan"))
-    page.claims.append(("NKF trained at 1k points does about as well at other densities as NKF trained at each "
-                        "density (Fig. 9; here 'about' = within 0.03 IoU).",
-                        _verdict(gap < 0.03 if np.isfinite(gap) else None),
+    page.claims.append((CLAIM["fig9"], _verdict(gap < 0.03 if np.isfinite(gap) else None),
                         f"largest gap {gap:.3f} over {shared}" if shared else "no density with both models"))
     rows = "".join(f"<tr><th>{E(name(lab))}</th>" + "".join(f"<td>{fmt(v)}</td>" for _, v in sorted(pts)) + "</tr>"
                    for lab, pts in sorted(series.items()))
@@ -465,9 +460,17 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
             generator.append(f"{d}: generator {manifest.get('generator_version', '?')}, seed {manifest.get('seed', '?')}")
         except (OSError, ValueError):
             generator.append(f"{d}: dataset.json not found")
-    preset = plan.get("preset", {}).get("name", "unknown")
-    missing = "".join(f"<li>{E(m)}</li>" for m in page.missing) or "<li>nothing: every section has rows</li>"
-    return (f"<footer><h3>Provenance</h3><ul><li>preset: {E(str(preset))}</li>"
+    settings = plan.get("preset", {})
+    preset = settings.get("name", "unknown")
+    pending = sorted(set(plan.get("needed", {})) - set(plan.get("jobs", {})))
+    missing = "".join(f"<li>{E(m)}</li>" for m in page.missing)
+    missing += "".join(f"<li>model not trained yet: {E(k)}</li>" for k in pending)
+    missing = missing or "<li>nothing: every section has rows</li>"
+    shipped = sorted(k for k, v in plan.get("jobs", {}).items() if v.get("shipped"))
+    budget = (f"training steps {settings.get('steps')}, shapes per step {settings.get('batch_shapes')}, "
+              f"fine-tuning steps from the all-category model {settings.get('finetune_steps')}; "
+              f"shipped weights used for: {', '.join(shipped) or 'none'}") if settings else "no plan.json"
+    return (f"<footer><h3>Provenance</h3><ul><li>preset: {E(str(preset))}</li><li>models: {E(budget)}</li>"
             f"<li>data: {E('; '.join(generator))}</li>"
             f"<li>code: {E(', '.join(commits))}</li><li>hardware: {E(' | '.join(devices))}</li>"
             f"<li>packages: {E(', '.join(f'{k} {v}' for k, v in packages.items()))}</li>"

@@ -24,7 +24,7 @@ from typing import Any
 
 import torch
 
-from benchmarks.experiments import Experiment, ModelJob, Preset, experiments, jobs
+from benchmarks.experiments import Experiment, ModelJob, Preset, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
@@ -71,12 +71,13 @@ def model_config(job: ModelJob) -> Any:
     return config_with_overrides(MODELS[job.model].config_type, dict(job.overrides))
 
 
-def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int) -> TrainConfig:
+def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init: Path | None = None) -> TrainConfig:
     spec = MODELS[job.model]
+    steps = preset.steps[job.model] if init is None else preset.finetune_steps[job.model]
     dataset = paths.nowalls if job.walls == "none" else paths.objects
     return TrainConfig(
         dataset=str(dataset), categories=job.categories, n_points=job.n_points, noise=job.noise,
-        partial=job.partial, steps=preset.steps[job.model], batch_shapes=preset.batch_shapes[job.model],
+        partial=job.partial, steps=steps, batch_shapes=preset.batch_shapes[job.model], init=str(init or ""),
         lr=preset.lr[job.model], l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight,
         val_every=preset.val_every, checkpoint_every=min(50, preset.val_every), threads=threads)
 
@@ -103,14 +104,17 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     shipped = shipped_match(job, preset)
     if shipped is not None:
         return shipped
-    folder = paths.out / "models" / job.key
+    base = finetune_base(job) if preset.finetune_steps else None
+    folder = paths.out / "models" / (job.key + (",finetuned" if base else ""))
     final = folder / "model.pt"
     if final.is_file():
         return final
-    log(f"train {job.key} ({preset.steps[job.model]} steps)")
+    init = ensure_model(base, preset, paths, threads, log) if base else None
+    config = train_config(job, preset, paths, threads, init)
+    log(f"train {folder.name} ({config.steps} steps{f' from {init}' if init else ''})")
     torch.manual_seed(0)
-    config = model_config(job)
-    train(MODELS[job.model].build(config), job.model, config, train_config(job, preset, paths, threads), folder)
+    model = model_config(job)
+    train(MODELS[job.model].build(model), job.model, model, config, folder)
     return final
 
 
@@ -131,7 +135,8 @@ def run_experiment(exp: Experiment, preset: Preset, paths: Paths, checkpoints: d
             extraction=ExtractionConfig(resolution=preset.resolution), experiment=setting.experiment,
             results=paths.out / "results.sqlite", meshes=paths.out / "meshes", metric_samples=preset.metric_samples)
         summary = run(config)
-        log(f"{setting.experiment}: {summary.done} new rows, {summary.skipped} stored, {summary.failed} failed")
+        log(f"{setting.experiment}: {summary.done} new rows, {summary.reused} reused from other tables, "
+            f"{summary.skipped} stored, {summary.failed} failed")
 
 
 def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
@@ -139,22 +144,29 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
     """Data, models and rows for the experiments ``names`` (default all); returns the plan written."""
     exps = experiments(preset, names)
     needed = jobs(exps)
+    plan_jobs = {j.key: {"model": j.model, "overrides": dict(j.overrides), "categories": j.categories,
+                         "noise": j.noise, "partial": j.partial, "points": j.n_points, "walls": j.walls}
+                 for j in needed}
     paths.out.mkdir(parents=True, exist_ok=True)
     ensure_data(preset, paths, any(j.walls == "none" for j in needed), log)
     checkpoints: dict[str, Path] = {}
     plan = {"preset": dataclasses.asdict(preset), "experiments": [e.name for e in exps],
-            "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {}}
+            "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {},
+            "needed": plan_jobs}
 
     def write_plan() -> None:
         write_text_atomic(paths.out / "plan.json", dumps_json(plan))
 
-    for job in needed:
-        checkpoints[job.key] = ensure_model(job, preset, paths, threads, log)
-        plan["jobs"][job.key] = {"checkpoint": str(checkpoints[job.key]),
-                                 "shipped": checkpoints[job.key].parent == CHECKPOINTS}
-        write_plan()
+    # setting by setting: train what it needs, then evaluate it, so a partial run has finished tables
     for exp in exps:
-        run_experiment(exp, preset, paths, checkpoints, log)
+        for setting in exp.settings:
+            for entry in setting.entries:
+                if entry.job is not None and entry.job.key not in checkpoints:
+                    path = ensure_model(entry.job, preset, paths, threads, log)
+                    checkpoints[entry.job.key] = path
+                    plan["jobs"][entry.job.key] = {"checkpoint": str(path), "shipped": path.parent == CHECKPOINTS}
+                    write_plan()
+            run_experiment(Experiment(exp.name, exp.title, (setting,)), preset, paths, checkpoints, log)
     write_plan()
     return plan
 

@@ -107,6 +107,7 @@ class RunSummary:
 
     done: int = 0
     skipped: int = 0
+    reused: int = 0
     failed: int = 0
     failures: list[str] = field(default_factory=list)
 
@@ -181,8 +182,20 @@ def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None 
             if store.has(key):
                 summary.skipped += 1
                 continue
+            # the same computation stored for another experiment or label is copied, not redone
+            content = row_key("", config.aliases.get(name, name),
+                              method_registry.config_hash(config.aliases.get(name, name), method_config,
+                                                          getattr(method, "checkpoint_hash", "")),
+                              getattr(method, "checkpoint_hash", "none"), case, config.input, config.extraction,
+                              config.metric_samples)
+            earlier = store.find_content(content)
+            if earlier is not None:
+                store.put(dataclasses.replace(earlier, key=key, experiment=config.experiment, method=name,
+                                              config_hash=cfg_hash), content)
+                summary.reused += 1
+                continue
             row = run_case(method, name, cfg_hash, case, config, key)
-            store.put(row)
+            store.put(row, content)
             summary.done += 1
             if row.status != "ok":
                 summary.failed += 1

@@ -34,6 +34,10 @@ CREATE TABLE IF NOT EXISTS results (
     created TEXT NOT NULL
 );
 CREATE INDEX IF NOT EXISTS by_experiment ON results (experiment, method);
+CREATE TABLE IF NOT EXISTS content (
+    content_key TEXT PRIMARY KEY,
+    key TEXT NOT NULL
+);
 """
 
 
@@ -86,8 +90,12 @@ class ResultStore:
     def has(self, key: str) -> bool:
         return self._db.execute("SELECT 1 FROM results WHERE key = ?", (key,)).fetchone() is not None
 
-    def put(self, row: ResultRow) -> bool:
-        """Insert ``row`` in its own transaction; False if its key was already stored."""
+    def put(self, row: ResultRow, content_key: str | None = None) -> bool:
+        """Insert ``row`` in its own transaction; False if its key was already stored.
+
+        ``content_key`` (a hash of what was computed, without the experiment label) lets
+        :meth:`find_content` hand the row to another experiment that needs the same result.
+        """
         values = {name: getattr(row, name) for name in ResultRow.__dataclass_fields__}
         for name in _JSON_FIELDS:
             values[name] = json.dumps(values[name], sort_keys=True)
@@ -96,7 +104,18 @@ class ResultStore:
         with self._db:
             cursor = self._db.execute(f"INSERT OR IGNORE INTO results ({columns}) VALUES ({marks})",
                                       tuple(values.values()))
+            if content_key is not None:
+                self._db.execute("INSERT OR IGNORE INTO content (content_key, key) VALUES (?, ?)",
+                                 (content_key, row.key))
         return cursor.rowcount == 1
+
+    def find_content(self, content_key: str) -> ResultRow | None:
+        """The stored row computed with ``content_key``, if any."""
+        found = self._db.execute("SELECT key FROM content WHERE content_key = ?", (content_key,)).fetchone()
+        if found is None:
+            return None
+        rows = self._select("SELECT * FROM results WHERE key = ?", [found[0]])
+        return rows[0] if rows else None
 
     def rows(self, experiment: str | None = None, method: str | None = None) -> list[ResultRow]:
         """Stored rows, optionally filtered, in a stable order."""
@@ -111,6 +130,9 @@ class ResultStore:
         if clauses:
             query += " WHERE " + " AND ".join(clauses)
         query += " ORDER BY experiment, method, category, shape_id, key"
+        return self._select(query, args)
+
+    def _select(self, query: str, args: list[Any]) -> list[ResultRow]:
         cursor = self._db.execute(query, args)
         names = [d[0] for d in cursor.description]
         out = []

@@ -235,10 +235,15 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         init = torch.load(config.init, weights_only=True, map_location="cpu")
         if init.get("meta", {}).get("model") != model_name:
             raise ValueError(f"{config.init}: holds a {init.get('meta', {}).get('model')!r} model, not {model_name!r}")
+        # parts the init lacks keep their fresh initialisation (e.g. NKF's point-weight net,
+        # zero-initialised so that the weighted model starts as the unweighted one)
         try:
-            model.load_state_dict(init["model"])
+            result = model.load_state_dict(init["model"], strict=False)
         except RuntimeError as exc:
             raise ValueError(f"{config.init}: weights do not fit this model's config ({str(exc).splitlines()[0]})") from None
+        if result.unexpected_keys or any(not k.startswith("weight_net.") for k in result.missing_keys):
+            raise ValueError(f"{config.init}: weights do not fit this model's config (missing "
+                             f"{result.missing_keys[:3]}, unexpected {result.unexpected_keys[:3]})")
     out = Path(out)
     cache = ShapeCache(Path(config.dataset))
     train_names = shape_names(Path(config.dataset), "train", config.categories)

@@ -86,6 +86,18 @@ def test_rerun_skips_and_changes_make_new_rows(tmp_path, tiny_dataset):
         assert len(store.rows()) == 12
 
 
+def test_same_computation_under_another_experiment_or_label_is_reused(tmp_path, tiny_dataset):
+    first = run(_config(tmp_path, tiny_dataset, methods={"spsr": {}}, experiment="a"))
+    second = run(_config(tmp_path, tiny_dataset, methods={"poisson": {}}, aliases={"poisson": "spsr"},
+                         experiment="b"))
+    changed = run(_config(tmp_path, tiny_dataset, methods={"spsr": {"depth": 7}}, experiment="b"))
+    assert first.done == 4 and second.done == 0 and second.reused == 4 and changed.done == 4
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        a, b = store.rows(experiment="a"), store.rows(experiment="b", method="poisson")
+    assert [r.metrics for r in a] == [r.metrics for r in b] and {r.method for r in b} == {"poisson"}
+    assert len({r.key for r in a + b}) == 8
+
+
 def test_failures_are_recorded_and_the_run_goes_on(tmp_path, tiny_dataset):
     # a negative ridge makes the Gram matrix indefinite: Cholesky fails on every case
     config = _config(tmp_path, tiny_dataset, methods={"ns": {"regularization": -10.0}, "spsr": {}})
