@@ -1,0 +1,60 @@
+"""Report statistics and HTML from synthetic rows (no reconstruction needed)."""
+
+import numpy as np
+import pytest
+
+from benchmarks.metrics import EMPTY
+from benchmarks.report import build_report
+from benchmarks.store import ResultRow, ResultStore
+from benchmarks.summary import common_cases, ranks, stat
+
+
+def _row(experiment, method, category, shape, iou, status="ok", key=None):
+    metrics = EMPTY.as_dict() if status != "ok" else {**EMPTY.as_dict(), "iou": iou, "chamfer_l1": 1 - iou,
+                                                       "normal_consistency": iou, "fscore_1": iou}
+    return ResultRow(key=key or f"{experiment}|{method}|{category}|{shape}", experiment=experiment, method=method,
+                     config_hash="c", config={}, checkpoint_hash="none", dataset="/nonexistent", category=category,
+                     shape_id=shape, input={"n_points": 1000, "resolution": 64}, status=status, error="",
+                     metrics=metrics, timings={"encoder": 0.01, "solve": 0.02, "evaluation": 0.5,
+                                               "marching_cubes": 0.05}, mesh_path="",
+                     provenance={"git_commit": "abc", "device": "CPU: test"}, created="2026-01-01T00:00:00")
+
+
+def test_stat_is_the_class_mean_with_an_interval_around_it():
+    rows = [_row("e", "m", "a", f"s{i}", v) for i, v in enumerate([0.9, 0.8, 0.7])]
+    rows += [_row("e", "m", "b", "t0", 0.1)]
+    s = stat(rows, "iou")
+    assert s.mean == pytest.approx((0.8 + 0.1) / 2)  # categories weigh equally
+    assert s.low <= s.mean <= s.high and s.low >= 0.4 - 1e-9 and s.high <= 0.5 + 1e-9
+    assert s.std == pytest.approx(np.std([0.9, 0.8, 0.7, 0.1]))
+
+
+def test_ranks_follow_the_metric_direction_and_skip_missing():
+    assert ranks({"a": 0.9, "b": 0.5, "c": float("nan")}, "iou") == {"a": 1, "b": 2}
+    assert ranks({"a": 0.9, "b": 0.5}, "chamfer_l1") == {"b": 1, "a": 2}
+
+
+def test_means_compare_only_shared_cases():
+    by = {"x": [_row("e", "x", "a", "s0", 1.0), _row("e", "x", "a", "s1", 0.0)], "y": [_row("e", "y", "a", "s0", 0.5)]}
+    shared = common_cases(by, ["x", "y"])
+    assert [r.shape_id for r in shared["x"]] == ["s0"]
+
+
+def test_report_escapes_names_and_states_claims(tmp_path):
+    db = tmp_path / "results.sqlite"
+    with ResultStore(db) as store:
+        for method, iou in (("nkf", 0.95), ("ns", 0.85), ("spsr", 0.8)):
+            for shape in ("s0", "s1"):
+                store.put(_row("table1/noise=0", method, "chair<b>", shape, iou))
+        store.put(_row("table1/noise=0", "onet", "chair<b>", "s0", 0.0, status="failed"))
+        # an experiment outside the paper's tables gets a generic section with its own labels
+        store.put(_row("custom&run", "<script>alert(1)</script>", "chair<b>", "s0", 0.85))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    assert "<script>alert(1)</script>" not in text and "&lt;script&gt;alert(1)&lt;/script&gt;" in text
+    assert "chair<b>" not in text and "chair&lt;b&gt;" in text
+    assert "custom&amp;run" in text and "custom&run<" not in text
+    # our NKF beats the other methods on these rows: the Table 1 claim reads supported at noise 0,
+    # and the sections without rows are listed as not run
+    assert "supported" in text and "Table 2 (completion)" in text and "not run" in text
+    with pytest.raises(FileNotFoundError, match="no results.sqlite"):
+        build_report(tmp_path / "missing", tmp_path / "r2")
