@@ -5,8 +5,10 @@ setting is one benchmark run (an input spec on a set of test cases) with its
 *entries* (a stored method label, the registered method, and the trained model
 it needs, if any).  Models are *jobs*: a model name, its config overrides and
 the data it is trained on.  Jobs with equal keys are trained once and shared
-across tables (the noise-free all-category 1k model serves Tables 1, 3, 5, 6
-and Fig. 9), and the shipped weights stand in for the job they match.
+across tables (the noise-free all-category 1k model serves Tables 1, 6, Fig. 9
+and is Table 3's all-category reference), and the shipped weights stand in for
+the job they match.  The ablation (Table 5) trains its eight models alike, from
+scratch with the preset's budget.
 
 Everything is a pure function of the preset, so a rerun after a kill finds the
 same jobs and rows and continues where it stopped.
@@ -77,12 +79,12 @@ PRESETS: dict[str, Preset] = {
         shipped=True, finetune_steps={"nkf": 2, "conv_onet": 2, "conv_onet_pm": 2, "onet": 2}),
     "quick": Preset(
         name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=3, rooms=5,
-        resolution=128, metric_samples=100_000, scene_points=3000,
-        steps={"nkf": 750, "conv_onet": 1000, "conv_onet_pm": 1000, "onet": 2500},
+        resolution=128, metric_samples=100_000, scene_points=2000,
+        steps={"nkf": 500, "conv_onet": 800, "conv_onet_pm": 800, "onet": 1500},
         batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16},
         lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=50,
         densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=2,
-        shipped=True, finetune_steps={"nkf": 250, "conv_onet": 300, "conv_onet_pm": 300, "onet": 500}),
+        shipped=True, finetune_steps={"nkf": 200, "conv_onet": 200, "conv_onet_pm": 200, "onet": 300}),
     "full": Preset(
         name="full", dataset="full", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
         resolution=128, metric_samples=100_000, scene_points=10_000,
@@ -100,6 +102,8 @@ class ModelJob:
 
     categories: training categories (empty: every object category); 'room' for scenes.
     walls: for scene models, 'random' (the rooms as built) or 'none' (a wall-free room set).
+    tag: a separate copy of an otherwise equal job, trained from scratch with the preset's budget
+        (the ablation compares equal budgets, so it does not share the shipped or fine-tuned models).
     """
 
     model: str
@@ -110,6 +114,7 @@ class ModelJob:
     n_points: int = 1000
     l1_weight: float | None = None
     walls: str = "random"
+    tag: str = ""
 
     @property
     def key(self) -> str:
@@ -125,6 +130,8 @@ class ModelJob:
             parts.append(f"l1={self.l1_weight:g}")
         if self.walls != "random":
             parts.append(f"walls={self.walls}")
+        if self.tag:
+            parts.append(self.tag)
         return ",".join(parts)
 
 
@@ -132,7 +139,7 @@ def finetune_base(job: ModelJob) -> ModelJob | None:
     """The all-category noise-free 1k job that ``job`` may start from, or None (see Preset.finetune_steps)."""
     rest = tuple((k, v) for k, v in job.overrides if k != "weighted")
     base = ModelJob(job.model, rest, l1_weight=job.l1_weight)
-    if job.categories or job.walls != "random" or job == base:
+    if job.categories or job.walls != "random" or job.tag or job == base:
         return None
     return base
 
@@ -219,9 +226,9 @@ def table5(p: Preset) -> Experiment:
     for with_l1 in (False, True):
         for d in FEATURE_DIMS:
             job = ModelJob("nkf", overrides=() if d == 16 else (("backbone.features", d),),
-                           l1_weight=None if with_l1 else 0.0)
+                           l1_weight=None if with_l1 else 0.0, tag="ablation")
             entries.append(_learned(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", "nkf", job))
-    return Experiment("table5", "Ablation: feature dimension x L1 surface loss (mean IoU)", (
+    return Experiment("table5", "Ablation: feature dimension x L1 surface loss (mean IoU; 8 models, equal budgets)", (
         Setting("table5/ablation", InputSpec(1000), p.categories, tuple(entries), p.per_category),))
 
 

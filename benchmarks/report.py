@@ -519,4 +519,5 @@ def build_report(results: Path, out: Path) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "index.html", doc)
+    (out / "index.html").chmod(0o644)  # a page to publish, not a private temporary
     return out / "index.html"

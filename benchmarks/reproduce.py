@@ -85,7 +85,7 @@ def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init
 def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
     """The shipped checkpoint that was trained exactly as ``job`` asks (on `quick`), if any."""
     path = CHECKPOINTS / f"{job.model}.pt"
-    if not preset.shipped or not path.is_file() or job.walls != "random":
+    if not preset.shipped or not path.is_file() or job.walls != "random" or job.tag:
         return None
     meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
     stored = meta["train_config"]

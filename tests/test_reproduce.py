@@ -29,7 +29,7 @@ def test_jobs_are_shared_across_tables():
     # the noise-free all-category 1k NKF serves Tables 1, 5, 6 and Fig. 9 as one job
     users = [e.name for e in exps for s in e.settings for en in s.entries
              if en.job is not None and en.job.key == "nkf,all,noise=0,n=1000"]
-    assert {"table1", "table5", "table6", "fig9"} <= set(users)
+    assert {"table1", "table6", "fig9"} <= set(users) and "table5" not in users
     with pytest.raises(KeyError, match="unknown experiment"):
         experiments(PRESETS["quick"], ("table99",))
 
@@ -40,6 +40,8 @@ def test_shipped_weights_stand_in_only_for_their_own_job():
     assert "nkf,all,noise=0,n=1000" in matched
     assert not any("noise=0.005" in k or "partial" in k or "n=250" in k for k in matched)
     assert not any(shipped_match(j, PRESETS["full"]) for j in jobs(exps))
+    # the ablation trains its own noise-free d=16 model with the others' budget
+    assert "nkf,all,noise=0,n=1000,ablation" in {j.key for j in jobs(exps)} - matched
 
 
 def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
