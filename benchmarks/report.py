@@ -266,7 +266,10 @@ def section_table3(groups, page: Page) -> str:
     ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
     return (table + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
             + f"<p class='note'>trained on {E(', '.join(SEEN))}; tested on "
-              f"{E(', '.join(c for c in UNSEEN if c in cats))}</p>" + viewers(exp, labels, page))
+              f"{E(', '.join(c for c in UNSEEN if c in cats))}. The all-category reference is the Table 1 "
+              "noise-free model; where that is a shipped checkpoint it was trained longer than the preset's "
+              "from-scratch budget, so the change also holds that difference in training.</p>"
+            + viewers(exp, labels, page))
 
 
 def section_table4(groups, page: Page) -> str:
