@@ -206,9 +206,13 @@ def section_table1(groups, page: Page) -> str:
         if noise == 0.0:
             parts.append(viewers(exp, labels, page, 2))
     ok = all(w[1] for w in wins) if wins else None
+    verdict = _verdict(ok)
+    if ok and len(wins) < len(NOISE_LEVELS):
+        verdict = "supported so far"  # the noise levels not run yet may still disagree
     evidence = "; ".join(f"σ={n:g}: NKF {a:.3f} vs best other {b:.3f} (NS {c:.3f})" for n, _, a, b, c in wins)
+    evidence += "".join(f"; σ={n:g}: not run" for n in NOISE_LEVELS if n not in {w[0] for w in wins})
     page.claims.append(("NKF has the best IoU of all methods at every noise level (Table 1; paper: 0.949 / "
-                        "0.914 / 0.883 vs next best 0.864 / 0.847 / 0.866).", _verdict(ok), evidence))
+                        "0.914 / 0.883 vs next best 0.864 / 0.847 / 0.866).", verdict, evidence))
     ns_win = [w for w in wins if w[0] == 0.0]
     page.claims.append(("NKF improves on Neural Splines' IoU from 1k noise-free points (paper 0.949 vs 0.864).",
                         _verdict(ns_win[0][2] > ns_win[0][4] if ns_win else None),
@@ -445,7 +449,7 @@ th,td{border:1px solid #ddd;padding:3px 7px;text-align:right;vertical-align:top}
 tbody th{text-align:left}.paper{color:#666;background:#fafafa}.best{font-weight:700;background:#eaf6ea}
 .sd{color:#888;font-size:11px}.ci{color:#999;font-size:10px}.na{color:#aaa}.note{color:#555;font-size:12px}
 .claims td{text-align:left}.supported{color:#17692a;font-weight:600}.not-supported{color:#a11;font-weight:600}
-.not-run{color:#888}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:650px;height:auto}
+.not-run{color:#888}.supported-so-far{color:#6a7a1a;font-weight:600}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:650px;height:auto}
 footer{margin-top:30px;font-size:12px;color:#555;border-top:1px solid #ccc}
 """
 

@@ -53,8 +53,10 @@ def test_report_escapes_names_and_states_claims(tmp_path):
     assert "<script>alert(1)</script>" not in text and "&lt;script&gt;alert(1)&lt;/script&gt;" in text
     assert "chair<b>" not in text and "chair&lt;b&gt;" in text
     assert "custom&amp;run" in text and "custom&run<" not in text
-    # our NKF beats the other methods on these rows: the Table 1 claim reads supported at noise 0,
+    # our NKF beats the other methods on these rows,
     # and the sections without rows are listed as not run
-    assert "supported" in text and "Table 2 (completion)" in text and "not run" in text
+    # only the noise-free level has rows, so the every-noise-level claim is "supported so far"
+    assert "supported so far" in text and "σ=0.005: not run" in text
+    assert "Table 2 (completion)" in text and "not run" in text
     with pytest.raises(FileNotFoundError, match="no results.sqlite"):
         build_report(tmp_path / "missing", tmp_path / "r2")
