@@ -99,9 +99,6 @@ def add_train_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    import dataclasses
-    import json
-
     import torch
     from tqdm import tqdm
 

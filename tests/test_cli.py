@@ -90,3 +90,17 @@ def test_preview(cli, tmp_path):
     image = Image.open(png)
     assert image.size[0] > 100 and image.size[1] > 100
     _one_line_error(cli("datagen", "preview", "--data", str(tmp_path / "missing")), "no such dataset folder")
+
+
+def test_train_and_reproduce_cli_errors(cli, tmp_path, tiny_train_dataset):
+    out = tmp_path / "run"
+    common = ("train", "--model", "nkf", "--dataset", str(tiny_train_dataset), "--out", str(out))
+    _one_line_error(cli(*common, "--set", "backbone.nonsense=3"), "no field 'nonsense'")
+    _one_line_error(cli(*common, "--batch-shapes", "0"), "batch_shapes must be >= 1")
+    _one_line_error(cli(*common, "--init", str(tmp_path / "missing.pt")), "missing.pt")
+    _one_line_error(cli("train", "--model", "nkf", "--dataset", str(tmp_path), "--out", str(out)),
+                    "not a dataset folder")
+    assert not out.exists()
+    _one_line_error(cli("reproduce", "table99"), "unknown experiments: table99")
+    _one_line_error(cli("report", str(tmp_path / "nothing"), "-o", str(tmp_path / "r")), "no results.sqlite")
+    assert not (tmp_path / "r").exists()
