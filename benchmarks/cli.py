@@ -274,14 +274,15 @@ def add_reproduce_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    from benchmarks.experiments import NAMES, PRESETS
+    from benchmarks.experiments import PRESETS, experiments
     from benchmarks.reproduce import Paths, reproduce
 
     names = None if "all" in args.experiments else tuple(args.experiments)
-    unknown = sorted(set(names or ()) - set(NAMES))
-    if unknown:
-        parser.error(f"unknown experiments: {', '.join(unknown)} (known: {', '.join(NAMES)}, all)")
     preset = PRESETS[args.preset]
+    try:
+        experiments(preset, names)  # the one place that knows the names; fails before anything is built
+    except KeyError as exc:
+        parser.error(exc.args[0])
     paths = Paths.of(preset, args.out, args.data)
     try:
         reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True))

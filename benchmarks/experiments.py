@@ -274,7 +274,7 @@ def experiments(preset: Preset, names: tuple[str, ...] | None = None) -> list[Ex
     wanted = list(names or BUILDERS)
     unknown = sorted(set(wanted) - set(NAMES))
     if unknown:
-        raise KeyError(f"unknown experiment {', '.join(unknown)} (known: {', '.join(NAMES)}, all)")
+        raise KeyError(f"unknown experiments: {', '.join(unknown)} (known: {', '.join(NAMES)}, all)")
     if "table7" in wanted:
         wanted += ["table1", "table4"]
     return [BUILDERS[n](preset) for n in dict.fromkeys(wanted) if n in BUILDERS]

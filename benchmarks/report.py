@@ -27,7 +27,7 @@ from benchmarks.browser import error_hook_script
 from benchmarks.experiments import FEATURE_DIMS, NOISE_LEVELS, SEEN, UNSEEN
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
-from benchmarks.summary import Stat, common_cases, group, per_category, ranks, stat
+from benchmarks.summary import Stat, class_mean, common_cases, group, per_category, ranks, stat
 from benchmarks.viewer import viewer_figure, viewer_script
 from data_gen.files import write_text_atomic
 
@@ -126,7 +126,10 @@ def category_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], 
 
 
 def _mean(rows: Sequence[ResultRow], metric: str) -> float:
-    return stat(rows, metric).mean if rows else float("nan")
+    """The class mean alone (no bootstrap: the claims need only the point value)."""
+    if not rows:
+        return float("nan")
+    return class_mean(np.array([r.metrics[metric] for r in rows], dtype=float), np.array([r.category for r in rows]))
 
 
 def _load_mesh(path: str) -> trimesh.Trimesh | None:
@@ -281,8 +284,7 @@ def section_table4(groups, page: Page) -> str:
     if not exp:
         return _absent(page, "Table 4 (scenes)", "table4")
     labels = ("conv_onet_walls", "conv_onet_no_walls", "spsr", "ns", "nkf")
-    key = {"conv_onet_walls": "conv_onet_walls", "conv_onet_no_walls": "conv_onet_no_walls"}
-    ref = {key.get(lab, lab): {"chamfer": v.get("chamfer"), "normal_consistency": v.get("normal_consistency")}
+    ref = {lab: {"chamfer": v.get("chamfer"), "normal_consistency": v.get("normal_consistency")}
            for lab, v in paper.TABLE4.items()}
     cases = common_cases(exp, labels)
     cd = {lab: _mean(cases.get(lab, []), "chamfer_l1") for lab in labels}

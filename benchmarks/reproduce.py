@@ -24,7 +24,7 @@ from typing import Any
 
 import torch
 
-from benchmarks.experiments import Experiment, ModelJob, Preset, experiments, finetune_base, jobs
+from benchmarks.experiments import ModelJob, Preset, Setting, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
@@ -118,25 +118,24 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     return final
 
 
-def run_experiment(exp: Experiment, preset: Preset, paths: Paths, checkpoints: dict[str, Path], log: Log) -> None:
-    """Evaluate every setting of ``exp`` (rows already stored are skipped)."""
-    for setting in exp.settings:
-        methods: dict[str, dict[str, Any]] = {}
-        aliases: dict[str, str] = {}
-        for entry in setting.entries:
-            overrides = dict(entry.overrides)
-            if entry.job is not None:
-                overrides["checkpoint"] = str(checkpoints[entry.job.key])
-            methods[entry.label] = overrides
-            aliases[entry.label] = entry.method
-        config = RunConfig(
-            dataset=paths.objects, split="test", categories=setting.categories, per_category=setting.per_category,
-            methods=methods, aliases=aliases, input=setting.input,
-            extraction=ExtractionConfig(resolution=preset.resolution), experiment=setting.experiment,
-            results=paths.out / "results.sqlite", meshes=paths.out / "meshes", metric_samples=preset.metric_samples)
-        summary = run(config)
-        log(f"{setting.experiment}: {summary.done} new rows, {summary.reused} reused from other tables, "
-            f"{summary.skipped} stored, {summary.failed} failed")
+def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dict[str, Path], log: Log) -> None:
+    """Evaluate one setting (rows already stored are skipped, identical ones copied)."""
+    methods: dict[str, dict[str, Any]] = {}
+    aliases: dict[str, str] = {}
+    for entry in setting.entries:
+        overrides = dict(entry.overrides)
+        if entry.job is not None:
+            overrides["checkpoint"] = str(checkpoints[entry.job.key])
+        methods[entry.label] = overrides
+        aliases[entry.label] = entry.method
+    config = RunConfig(
+        dataset=paths.objects, split="test", categories=setting.categories, per_category=setting.per_category,
+        methods=methods, aliases=aliases, input=setting.input,
+        extraction=ExtractionConfig(resolution=preset.resolution), experiment=setting.experiment,
+        results=paths.out / "results.sqlite", meshes=paths.out / "meshes", metric_samples=preset.metric_samples)
+    summary = run(config)
+    log(f"{setting.experiment}: {summary.done} new rows, {summary.reused} reused from other tables, "
+        f"{summary.skipped} stored, {summary.failed} failed")
 
 
 def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
@@ -166,7 +165,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
                     checkpoints[entry.job.key] = path
                     plan["jobs"][entry.job.key] = {"checkpoint": str(path), "shipped": path.parent == CHECKPOINTS}
                     write_plan()
-            run_experiment(Experiment(exp.name, exp.title, (setting,)), preset, paths, checkpoints, log)
+            run_setting(setting, preset, paths, checkpoints, log)
     write_plan()
     return plan
 
