@@ -214,9 +214,9 @@ def write_curves(history: list[dict[str, float]], out: Path) -> None:
         ax2 = ax.twinx()
         ax2.plot(*zip(*val), "o-", color="tab:orange", label="validation IoU")
         ax2.set_ylabel("validation IoU")
-        ax2.legend(loc="lower right")
-    ax.legend(loc="upper right")
-    fig.tight_layout()
+    # one legend above the axes, where it covers neither curve
+    fig.legend(loc="upper center", ncol=2, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
     fig.savefig(out / ".curves.png.tmp.png", dpi=90)
     plt.close(fig)
     os.replace(out / ".curves.png.tmp.png", out / "curves.png")
