@@ -46,6 +46,8 @@ class Preset:
         only in the inputs it sees (noise, partial, density) or in learned point weights starts from that
         model's weights and trains this many steps, instead of ``steps`` from scratch (a CPU budget
         measure; jobs on other categories never start from weights that saw their test categories).
+    ablation_steps: training steps of each of the eight Table 5 models, when not ``steps['nkf']`` (they are
+        compared with each other only, so a smaller equal budget keeps the comparison fair).
     """
 
     name: str
@@ -66,6 +68,7 @@ class Preset:
     shipped: bool
     data_config: DatasetConfig | None = None
     finetune_steps: dict[str, int] | None = None
+    ablation_steps: int | None = None
 
 
 PRESETS: dict[str, Preset] = {
@@ -83,8 +86,9 @@ PRESETS: dict[str, Preset] = {
         steps={"nkf": 500, "conv_onet": 800, "conv_onet_pm": 800, "onet": 1500},
         batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16},
         lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=50,
-        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=2,
-        shipped=True, finetune_steps={"nkf": 200, "conv_onet": 200, "conv_onet_pm": 200, "onet": 300}),
+        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=1,
+        shipped=True, finetune_steps={"nkf": 200, "conv_onet": 200, "conv_onet_pm": 200, "onet": 300},
+        ablation_steps=300),
     "full": Preset(
         name="full", dataset="full", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
         resolution=128, metric_samples=100_000, scene_points=10_000,

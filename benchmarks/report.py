@@ -15,7 +15,7 @@ import html
 import io
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +62,7 @@ class Page:
     claims: list[tuple[str, str, str]]  # (claim, verdict, evidence)
     missing: list[str]
     figures: int = 0
+    compute: list[dict[str, Any]] = field(default_factory=list)  # the lines of compute.jsonl
 
 
 def _stat_cell(s: Stat, metric: str, rank: int | None) -> str:
@@ -456,6 +457,42 @@ footer{margin-top:30px;font-size:12px;color:#555;border-top:1px solid #ccc}
 """
 
 
+def _compute_lines(path: Path) -> list[dict[str, Any]]:
+    """The records of compute.jsonl; a line cut short by a kill is skipped."""
+    lines = []
+    for text in path.read_text().splitlines():
+        try:
+            line = json.loads(text)
+        except ValueError:
+            continue
+        if isinstance(line, dict) and isinstance(line.get("wall_s"), (int, float)) and "kind" in line:
+            lines.append(line)
+    return lines
+
+
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.2f} h"
+
+
+def _compute(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
+    """What the run cost: optimiser-step time of the models it trained, per-row evaluation time, and the
+    wall-clock time `reproduce` recorded in compute.jsonl."""
+    trained = [j for j in plan.get("jobs", {}).values() if not j.get("shipped") and j.get("train_seconds")]
+    step_time = sum(j["train_seconds"] for j in trained)
+    per_row = {}
+    for r in rows:  # a row copied from another table shares its mesh; count its time once
+        per_row.setdefault(r.mesh_path or r.key, sum(v for v in r.timings.values() if isinstance(v, (int, float))))
+    wall: dict[str, float] = {}
+    for line in page.compute:
+        wall[line["kind"]] = wall.get(line["kind"], 0.0) + line["wall_s"]
+    text = (f"{len(trained)} models trained here, {_hours(step_time)} of optimiser steps; "
+            f"{len(per_row)} distinct rows, {_hours(sum(per_row.values()))} of reconstruction and metrics")
+    if wall:
+        text += (f"; wall clock recorded by reproduce: training {_hours(wall.get('train', 0.0))}, evaluation "
+                 f"{_hours(wall.get('evaluate', 0.0))} (work a killed run had not finished is not counted)")
+    return text
+
+
 def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
     commits = sorted({r.provenance.get("git_commit", "?") for r in rows})
     devices = sorted({r.provenance.get("device", "?") for r in rows})
@@ -479,7 +516,10 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
     budget = (f"training steps {settings.get('steps')}, shapes per step {settings.get('batch_shapes')}, "
               f"fine-tuning steps from the all-category model {settings.get('finetune_steps')}; "
               f"shipped weights used for: {', '.join(shipped) or 'none'}") if settings else "no plan.json"
+    if settings.get("ablation_steps"):
+        budget += f"; Table 5 models {settings['ablation_steps']} steps each"
     return (f"<footer><h3>Provenance</h3><ul><li>preset: {E(str(preset))}</li><li>models: {E(budget)}</li>"
+            f"<li>compute: {E(_compute(rows, plan, page))}</li>"
             f"<li>data: {E('; '.join(generator))}</li>"
             f"<li>code: {E(', '.join(commits))}</li><li>hardware: {E(' | '.join(devices))}</li>"
             f"<li>packages: {E(', '.join(f'{k} {v}' for k, v in packages.items()))}</li>"
@@ -502,6 +542,9 @@ def build_report(results: Path, out: Path) -> Path:
     plan = json.loads(plan_path.read_text()) if plan_path.is_file() else {}
     groups = group(rows)
     page = Page([], [], [])
+    compute_path = db.parent / "compute.jsonl"
+    if compute_path.is_file():
+        page.compute = _compute_lines(compute_path)
     toc = []
     for key, title, section in SECTIONS:
         body = section(groups, page)

@@ -6,6 +6,7 @@ Layout under ``out`` (default ``results/<preset>``):
     meshes/               predicted meshes, by experiment / method / category
     models/<job key>/     trained models (``model.pt`` when finished, ``last.pt`` while training)
     plan.json             the experiments, jobs and checkpoints of the last call
+    compute.jsonl         wall-clock seconds of every training and evaluation this folder has seen
     report/               the HTML report (``nkf-bench report``)
 
 Datasets go to ``<data>/<preset>`` (built with the datagen preset of the same
@@ -16,7 +17,9 @@ Every stage skips finished work, so rerunning after a kill continues.
 from __future__ import annotations
 
 import dataclasses
+import datetime as dt
 import json
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +54,21 @@ class Paths:
         return Paths(out, Path(data) / preset.dataset, Path(data) / f"{preset.dataset}-rooms-nowalls")
 
 
+def record_compute(paths: Paths, kind: str, what: str, seconds: float, **extra: Any) -> None:
+    """Append one line to ``compute.jsonl`` (appends of one short line keep concurrent runs apart)."""
+    line = json.dumps({"kind": kind, "what": what, "wall_s": round(seconds, 2), **extra,
+                       "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")})
+    with open(paths.out / "compute.jsonl", "a") as f:
+        f.write(line + "\n")
+
+
+def checkpoint_summary(path: Path) -> dict[str, Any]:
+    """What plan.json says of a checkpoint: where, whether shipped, its steps and optimiser-step seconds."""
+    meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
+    return {"checkpoint": str(path), "shipped": path.parent == CHECKPOINTS, "steps": meta.get("steps"),
+            "train_seconds": meta.get("train_seconds"), "val_iou": meta.get("val_iou")}
+
+
 def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> None:
     """Build (or finish) the datasets the preset needs."""
     config = preset.data_config or DATA_PRESETS[preset.dataset]
@@ -74,6 +92,8 @@ def model_config(job: ModelJob) -> Any:
 def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init: Path | None = None) -> TrainConfig:
     spec = MODELS[job.model]
     steps = preset.steps[job.model] if init is None else preset.finetune_steps[job.model]
+    if job.tag == "ablation" and preset.ablation_steps:
+        steps = preset.ablation_steps
     dataset = paths.nowalls if job.walls == "none" else paths.objects
     return TrainConfig(
         dataset=str(dataset), categories=job.categories, n_points=job.n_points, noise=job.noise,
@@ -114,7 +134,10 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     log(f"train {folder.name} ({config.steps} steps{f' from {init}' if init else ''})")
     torch.manual_seed(0)
     model = model_config(job)
+    resumed = (folder / "last.pt").is_file()
+    start = time.perf_counter()
     train(MODELS[job.model].build(model), job.model, model, config, folder)
+    record_compute(paths, "train", folder.name, time.perf_counter() - start, steps=config.steps, resumed=resumed)
     return final
 
 
@@ -133,7 +156,10 @@ def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dic
         methods=methods, aliases=aliases, input=setting.input,
         extraction=ExtractionConfig(resolution=preset.resolution), experiment=setting.experiment,
         results=paths.out / "results.sqlite", meshes=paths.out / "meshes", metric_samples=preset.metric_samples)
+    start = time.perf_counter()
     summary = run(config)
+    if summary.done:
+        record_compute(paths, "evaluate", setting.experiment, time.perf_counter() - start, rows=summary.done)
     log(f"{setting.experiment}: {summary.done} new rows, {summary.reused} reused from other tables, "
         f"{summary.skipped} stored, {summary.failed} failed")
 
@@ -163,7 +189,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
                 if entry.job is not None and entry.job.key not in checkpoints:
                     path = ensure_model(entry.job, preset, paths, threads, log)
                     checkpoints[entry.job.key] = path
-                    plan["jobs"][entry.job.key] = {"checkpoint": str(path), "shipped": path.parent == CHECKPOINTS}
+                    plan["jobs"][entry.job.key] = checkpoint_summary(path)
                     write_plan()
             run_setting(setting, preset, paths, checkpoints, log)
     write_plan()

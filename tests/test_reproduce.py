@@ -8,8 +8,8 @@ import sqlite3
 import pytest
 
 from benchmarks.browser import find_chromium, open_page
-from benchmarks.experiments import PRESETS, experiments, jobs
-from benchmarks.reproduce import Paths, reproduce, shipped_match
+from benchmarks.experiments import PRESETS, ModelJob, experiments, jobs
+from benchmarks.reproduce import Paths, reproduce, shipped_match, train_config
 from benchmarks.report import build_report
 from data_gen.dataset import DatasetConfig, SplitCounts
 from data_gen.shapefiles import SampleConfig
@@ -40,8 +40,16 @@ def test_shipped_weights_stand_in_only_for_their_own_job():
     assert "nkf,all,noise=0,n=1000" in matched
     assert not any("noise=0.005" in k or "partial" in k or "n=250" in k for k in matched)
     assert not any(shipped_match(j, PRESETS["full"]) for j in jobs(exps))
-    # the ablation trains its own noise-free d=16 model with the others' budget
+    # the ablation trains its own noise-free d=16 model, with the ablation's budget
     assert "nkf,all,noise=0,n=1000,ablation" in {j.key for j in jobs(exps)} - matched
+
+
+def test_ablation_models_share_one_budget(tmp_path):
+    quick = PRESETS["quick"]
+    paths = Paths.of(quick, tmp_path, tmp_path)
+    ablation = jobs(experiments(quick, ("table5",)))
+    assert len(ablation) == 8 and {train_config(j, quick, paths, 1).steps for j in ablation} == {quick.ablation_steps}
+    assert train_config(ModelJob("nkf", categories=("chair",)), quick, paths, 1).steps == quick.steps["nkf"]
 
 
 def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
@@ -57,6 +65,12 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
     plan = json.loads((paths.out / "plan.json").read_text())
     assert plan["jobs"]["nkf,all,noise=0,n=1000"]["shipped"] is True
     assert (paths.out / "models" / "nkf,room,noise=0,n=1000,walls=none" / "model.pt").is_file()
+    trained = [j for j in plan["jobs"].values() if not j["shipped"]]
+    assert trained and all(j["train_seconds"] > 0 and j["steps"] >= 1 for j in trained)
+    compute = [json.loads(line) for line in (paths.out / "compute.jsonl").read_text().splitlines()]
+    assert {c["kind"] for c in compute} == {"train", "evaluate"} and all(c["wall_s"] > 0 for c in compute)
+    # every setting that computed rows; Fig. 9 at 1k points only copies rows of Table 1
+    assert {c["what"] for c in compute if c["kind"] == "evaluate"} == experiments_stored - {"fig9/points=1000"}
     # a rerun trains nothing and adds no rows
     again = []
     reproduce(None, TINY, paths, log=again.append)
@@ -64,11 +78,15 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
     assert all(" 0 new rows" in line for line in again if "new rows" in line)
     with sqlite3.connect(db) as con:
         assert con.execute("select count(*) from results").fetchone()[0] == count
+    assert len((paths.out / "compute.jsonl").read_text().splitlines()) == len(compute)  # nothing new was done
+    with open(paths.out / "compute.jsonl", "a") as f:
+        f.write('{"kind": "train", "wall')  # a line cut short by a kill does not break the report
     index = build_report(paths.out, paths.out / "report")
     text = index.read_text()
     for title in ("Table 1 / 8", "Table 2 / 9", "Table 3", "Table 4", "Table 5", "Table 6", "Table 7",
                   "Figure 9", "Weighted", "claims", "Provenance", "not ShapeNet"):
         assert title in text, title
+    assert f"{len(trained)} models trained here" in text and "wall clock recorded by reproduce" in text
     assert "<svg" in text and "0.949" in text  # the plot, and the paper's NKF IoU beside ours
     # and in a real browser: no console errors, the tables and the plot are there, the viewers draw
     if find_chromium() is None:
