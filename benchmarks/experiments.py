@@ -27,6 +27,7 @@ NOISE_LEVELS = (0.0, 0.0025, 0.005)
 SEEN = ("airplane", "lamp", "display", "rifle", "chair", "cabinet")
 UNSEEN = ("bench", "car", "loudspeaker", "sofa", "table", "telephone", "watercraft")
 FEATURE_DIMS = (8, 16, 32, 64)
+FIG9_MODELS = ("nkf", "conv_onet", "onet")  # each evaluated at every density with its 1k weights ("-1k")
 
 
 @dataclass(frozen=True)
@@ -38,7 +39,8 @@ class Preset:
     resolution, metric_samples: extraction grid and surface samples of the metric suite.
     scene_points: input points of the scene experiment (the paper's 10k needs a GPU-sized solve).
     steps, batch_shapes, lr: training budget per model name; val_every: validation cadence.
-    densities: input sizes of the Fig. 9 sweep; density_models: models retrained at each density.
+    densities: input sizes of the Fig. 9 sweep; density_models: the models (of FIG9_MODELS) also retrained at
+        each density (every one of FIG9_MODELS is evaluated at every density with its 1k weights).
     fig9_per_category: test shapes per category of the sweep (it multiplies every other cost).
     shipped: whether the shipped weights (trained on `quick`) may stand in for matching jobs.
     data_config: the dataset to build instead of the datagen preset named ``dataset`` (e.g. a tiny one).
@@ -86,7 +88,7 @@ PRESETS: dict[str, Preset] = {
         steps={"nkf": 500, "conv_onet": 800, "conv_onet_pm": 800, "onet": 1500},
         batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16},
         lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=50,
-        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=1,
+        densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet"), fig9_per_category=1,
         shipped=True, finetune_steps={"nkf": 200, "conv_onet": 200, "conv_onet_pm": 200, "onet": 300},
         ablation_steps=300),
     "full": Preset(
@@ -247,9 +249,9 @@ def fig9(p: Preset) -> Experiment:
     settings = []
     for n in p.densities:
         entries = [Entry("ns", "ns")]
-        for m in p.density_models:
+        for m in FIG9_MODELS:
             entries.append(_learned(f"{m}-1k", m, ModelJob(m)))
-            if n != 1000:
+            if n != 1000 and m in p.density_models:
                 entries.append(_learned(m, m, ModelJob(m, n_points=n)))
         settings.append(Setting(f"fig9/points={n}", InputSpec(n), p.categories, tuple(entries),
                                 p.fig9_per_category, {"points": n}))

@@ -396,15 +396,21 @@ def section_fig9(groups, page: Page) -> str:
             series.setdefault(lab, []).append((n, _mean(rows, "iou")))
     if not series:
         return _absent(page, "Fig. 9 (density sweep)", "fig9")
+    for lab, pts in series.items():  # at 1000 points the model trained at each density is the 1k model
+        at = dict(series.get(f"{lab}-1k", []))
+        if 1000 in at and 1000 not in dict(pts):
+            pts.append((1000, at[1000]))
     own = dict(series.get("nkf", []))
     fixed = dict(series.get("nkf-1k", []))
     shared = sorted(set(own) & set(fixed))
     gap = max((abs(own[n] - fixed[n]) for n in shared), default=float("nan"))
     page.claims.append((CLAIM["fig9"], _verdict(gap < 0.03 if np.isfinite(gap) else None),
                         f"largest gap {gap:.3f} over {shared}" if shared else "no density with both models"))
-    rows = "".join(f"<tr><th>{E(name(lab))}</th>" + "".join(f"<td>{fmt(v)}</td>" for _, v in sorted(pts)) + "</tr>"
-                   for lab, pts in sorted(series.items()))
     ns = sorted({n for pts in series.values() for n, _ in pts})
+    rows = "".join(f"<tr><th>{E(name(lab))}</th>"
+                   + "".join(f"<td>{fmt(dict(pts)[n])}</td>" if n in dict(pts) else "<td class='na'>—</td>"
+                             for n in ns) + "</tr>"
+                   for lab, pts in sorted(series.items()))
     return (f"<div class='plot'>{_svg_plot(series, 'procedural test shapes; -1k: trained on 1000 points')}</div>"
             f"<table><caption>mean IoU</caption><thead><tr><th>method</th>"
             + "".join(f"<th>{n}</th>" for n in ns) + f"</tr></thead><tbody>{rows}</tbody></table>")

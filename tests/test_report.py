@@ -60,3 +60,21 @@ def test_report_escapes_names_and_states_claims(tmp_path):
     assert "Table 2 (completion)" in text and "not run" in text
     with pytest.raises(FileNotFoundError, match="no results.sqlite"):
         build_report(tmp_path / "missing", tmp_path / "r2")
+
+
+def test_fig9_table_aligns_each_curve_with_its_densities(tmp_path):
+    db = tmp_path / "results.sqlite"
+    with ResultStore(db) as store:
+        for n, own in ((250, 0.5), (1000, None), (3000, 0.9)):
+            store.put(_row(f"fig9/points={n}", "nkf-1k", "chair", "s0", 0.6 + n / 10_000))
+            store.put(_row(f"fig9/points={n}", "onet-1k", "chair", "s0", 0.3))
+            if own is not None:  # the model trained at each density has no run of its own at 1000 points
+                store.put(_row(f"fig9/points={n}", "nkf", "chair", "s0", own))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    table = text[text.index("<caption>mean IoU</caption>"):]
+    table = table[:table.index("</table>")]
+    row = table[table.index("<th>NKF (ours)</th>"):]
+    row = row[:row.index("</tr>")]
+    # 250, 1000 (the 1k model's value), 3000, in that order
+    assert row.count("<td>") == 3 and row.index("0.500") < row.index("0.700") < row.index("0.900")
+    assert "<th>250</th><th>1000</th><th>3000</th>" in table
