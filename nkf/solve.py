@@ -9,20 +9,42 @@ class SolveError(RuntimeError):
     """The regularised Gram matrix was not numerically positive definite."""
 
 
+# extra diagonal, relative to mean(diag G), tried in turn (in float64) when Cholesky fails: a float32
+# factorisation of an ill-conditioned Gram (near-duplicate points) can break down below lambda
+JITTER = (0.0, 1e-6, 1e-5, 1e-4, 1e-3)
+
+
+def _cholesky(system: torch.Tensor) -> torch.Tensor:
+    """The Cholesky factor of ``system`` (m, m), or of it in float64 with the first JITTER that works.
+
+    The factor's dtype is float64 when the fallback was needed; callers solve in the factor's dtype.
+    """
+    factor, info = torch.linalg.cholesky_ex(system)
+    if int(info) == 0:
+        return factor
+    wide = system.double()
+    scale = torch.diagonal(wide).mean().abs()
+    eye = torch.eye(system.shape[0], dtype=wide.dtype, device=wide.device)
+    for jitter in JITTER:
+        factor, info = torch.linalg.cholesky_ex(wide + (jitter * scale) * eye if jitter else wide)
+        if int(info) == 0:
+            return factor
+    raise SolveError(f"Cholesky failed at pivot {int(info)} of {system.shape[0]}, even in float64 with "
+                     f"{JITTER[-1]:g} x mean(diag) added (is the Gram matrix finite and positive semi-definite?)")
+
+
 def ridge_solve(gram: torch.Tensor, targets: torch.Tensor, regularization: float) -> torch.Tensor:
     """Solve (G + lambda I) alpha = y for ``gram`` (m, m) SPD and ``targets`` (m,) or (m, k).
 
     lambda = ``regularization`` * mean(diag G), so the setting does not depend
-    on the scale of the kernel.  Raises :class:`SolveError` if Cholesky fails.
+    on the scale of the kernel.  If Cholesky fails it is retried in float64, then with a little more
+    ridge (see JITTER); raises :class:`SolveError` if it still fails.
     """
     lam = regularization * torch.diagonal(gram).mean()
     system = gram + lam * torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device)
-    factor, info = torch.linalg.cholesky_ex(system)
-    if int(info) != 0:
-        raise SolveError(f"Cholesky failed at pivot {int(info)} of {gram.shape[0]} "
-                         f"(regularization {regularization:g} too small for this input?)")
+    factor = _cholesky(system)
     rhs = targets[:, None] if targets.ndim == 1 else targets
-    alpha = torch.cholesky_solve(rhs, factor)
+    alpha = torch.cholesky_solve(rhs.to(factor.dtype), factor).to(targets.dtype)
     return alpha[:, 0] if targets.ndim == 1 else alpha
 
 
@@ -35,19 +57,17 @@ class _CholeskySolve(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, system: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-        factor, info = torch.linalg.cholesky_ex(system)
-        if int(info) != 0:
-            raise SolveError(f"Cholesky failed at pivot {int(info)} of {system.shape[0]}")
-        alpha = torch.cholesky_solve(targets[:, None], factor)[:, 0]
+        factor = _cholesky(system)
+        alpha = torch.cholesky_solve(targets[:, None].to(factor.dtype), factor)[:, 0]
         ctx.save_for_backward(factor, alpha)
-        return alpha
+        return alpha.to(targets.dtype)
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
         factor, alpha = ctx.saved_tensors
-        grad_y = torch.cholesky_solve(grad[:, None], factor)[:, 0]
+        grad_y = torch.cholesky_solve(grad[:, None].to(factor.dtype), factor)[:, 0]
         grad_a = -grad_y[:, None] * alpha[None, :] if ctx.needs_input_grad[0] else None
-        return grad_a, grad_y
+        return (None if grad_a is None else grad_a.to(grad.dtype)), grad_y.to(grad.dtype)
 
 
 def ridge_solve_differentiable(gram: torch.Tensor, targets: torch.Tensor, regularization: float) -> torch.Tensor:

@@ -11,7 +11,7 @@ from data_gen.sampling import sample_surface, sample_uniform
 from nkf.extraction import ExtractionConfig
 from nkf.interface import InputError
 from nkf.kernels import neural_spline_kernel
-from nkf.solve import SolveError, ridge_solve
+from nkf.solve import SolveError, ridge_solve, ridge_solve_differentiable
 
 
 def sphere_cloud(n=400, seed=0, r=0.35):
@@ -65,6 +65,24 @@ def test_ridge_solve_matches_numpy_and_reports_failure():
     np.testing.assert_allclose(alpha.numpy(), expected, rtol=1e-6)
     with pytest.raises(SolveError, match="Cholesky failed"):
         ridge_solve(-gram, y, 1e-6)
+
+
+def test_a_singular_float32_gram_is_solved_in_float64_not_an_error():
+    torch.manual_seed(0)
+    x = torch.rand(40, 3)
+    x = torch.cat([x, x])  # every point twice: the Gram matrix has rank <= 40 of 80
+    gram = neural_spline_kernel(x, x)
+    y = torch.rand(80)
+    assert int(torch.linalg.cholesky_ex(gram)[1]) != 0  # plain float32 Cholesky fails without ridge
+    alpha = ridge_solve(gram, y, 0.0)
+    assert alpha.dtype == torch.float32 and torch.isfinite(alpha).all()
+    # with the duplicates the fit can only give each pair the mean of its two targets
+    fitted = gram.double() @ alpha.double()
+    np.testing.assert_allclose(fitted[:40].numpy(), ((y[:40] + y[40:]) / 2).double().numpy(), atol=0.1)
+    # the differentiable solve takes the same path, and its gradients are finite
+    g = gram.clone().requires_grad_(True)
+    ridge_solve_differentiable(g, y, 0.0).sum().backward()
+    assert g.grad.dtype == torch.float32 and torch.isfinite(g.grad).all()
 
 
 @pytest.mark.parametrize("method", [NeuralSplines(), ScreenedPoisson()])
