@@ -43,6 +43,9 @@ PROCEDURAL = ("Our data is procedural (13 generated categories named after Shape
 
 
 def name(label: str) -> str:
+    """The display name of a stored label; '<model>-1k' (Fig. 9's 1k-trained curves) keeps its suffix."""
+    if label.endswith("-1k") and label[:-3] in NAMES:
+        return f"{NAMES[label[:-3]]}-1k"
     return NAMES.get(label, label)
 
 
