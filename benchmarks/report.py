@@ -271,7 +271,8 @@ def section_table3(groups, page: Page) -> str:
     learned = [drops[k] for k in ("onet", "conv_onet", "conv_onet_pm") if np.isfinite(drops[k])]
     ok = None
     if np.isfinite(drops["nkf"]) and learned:
-        ok = drops["nkf"] > min(learned) and drops["nkf"] > -0.05
+        # as the paper states it: NKF keeps more of its IoU than every learned baseline, and loses under 5 %
+        ok = drops["nkf"] >= max(learned) and drops["nkf"] > -0.05
     page.claims.append((CLAIM["table3"], _verdict(ok), "; ".join(f"{name(k)} {100 * v:.1f} %" for k, v in drops.items()
                                                 if np.isfinite(v))))
     ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
@@ -371,7 +372,7 @@ def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> st
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig, ax = plt.subplots(figsize=(8, 4))
     for label, points in sorted(series.items()):
         xs, ys = zip(*sorted(points))
         ax.plot(xs, ys, "o--" if label.endswith("-1k") else "o-", label=name(label))
@@ -379,7 +380,7 @@ def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> st
     ax.set_ylabel("mean IoU")
     ax.set_title(paper_note, fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))  # outside: curves fill the axes
     fig.tight_layout()
     buf = io.StringIO()
     fig.savefig(buf, format="svg")
@@ -410,10 +411,11 @@ def section_fig9(groups, page: Page) -> str:
     page.claims.append((CLAIM["fig9"], _verdict(gap < 0.03 if np.isfinite(gap) else None),
                         f"largest gap {gap:.3f} over {shared}" if shared else "no density with both models"))
     ns = sorted({n for pts in series.values() for n, _ in pts})
-    rows = "".join(f"<tr><th>{E(name(lab))}</th>"
-                   + "".join(f"<td>{fmt(dict(pts)[n])}</td>" if n in dict(pts) else "<td class='na'>—</td>"
-                             for n in ns) + "</tr>"
-                   for lab, pts in sorted(series.items()))
+    rows = ""
+    for lab, pts in sorted(series.items()):
+        at = dict(pts)
+        rows += (f"<tr><th>{E(name(lab))}</th>"
+                 + "".join(f"<td>{fmt(at[n])}</td>" if n in at else "<td class='na'>—</td>" for n in ns) + "</tr>")
     return (f"<div class='plot'>{_svg_plot(series, 'procedural test shapes; -1k: trained on 1000 points')}</div>"
             f"<table><caption>mean IoU</caption><thead><tr><th>method</th>"
             + "".join(f"<th>{n}</th>" for n in ns) + f"</tr></thead><tbody>{rows}</tbody></table>")
@@ -461,7 +463,7 @@ th,td{border:1px solid #ddd;padding:3px 7px;text-align:right;vertical-align:top}
 tbody th{text-align:left}.paper{color:#666;background:#fafafa}.best{font-weight:700;background:#eaf6ea}
 .sd{color:#888;font-size:11px}.ci{color:#999;font-size:10px}.na{color:#aaa}.note{color:#555;font-size:12px}
 .claims td{text-align:left}.supported{color:#17692a;font-weight:600}.not-supported{color:#a11;font-weight:600}
-.not-run{color:#888}.supported-so-far{color:#6a7a1a;font-weight:600}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:650px;height:auto}
+.not-run{color:#888}.supported-so-far{color:#6a7a1a;font-weight:600}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:820px;height:auto}
 footer{margin-top:30px;font-size:12px;color:#555;border-top:1px solid #ccc}
 """
 
@@ -502,6 +504,13 @@ def _compute(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str
     return text
 
 
+def _per_model(values: Any) -> str:
+    """``{"nkf": 500, "onet": 1500}`` as "NKF (ours) 500, OccNet 1500"."""
+    if not isinstance(values, dict):
+        return str(values)
+    return ", ".join(f"{name(k)} {v}" for k, v in values.items())
+
+
 def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
     commits = sorted({r.provenance.get("git_commit", "?") for r in rows})
     devices = sorted({r.provenance.get("device", "?") for r in rows})
@@ -522,8 +531,9 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
     missing += "".join(f"<li>model not trained yet: {E(k)}</li>" for k in pending)
     missing = missing or "<li>nothing: every section has rows</li>"
     shipped = sorted(k for k, v in plan.get("jobs", {}).items() if v.get("shipped"))
-    budget = (f"training steps {settings.get('steps')}, shapes per step {settings.get('batch_shapes')}, "
-              f"fine-tuning steps from the all-category model {settings.get('finetune_steps')}; "
+    budget = (f"training steps {_per_model(settings.get('steps'))}; shapes per step "
+              f"{_per_model(settings.get('batch_shapes'))}; fine-tuning steps from the all-category model "
+              f"{_per_model(settings.get('finetune_steps'))}; "
               f"shipped weights used for: {', '.join(shipped) or 'none'}") if settings else "no plan.json"
     if settings.get("ablation_steps"):
         budget += f"; Table 5 models {settings['ablation_steps']} steps each"

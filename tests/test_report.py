@@ -78,3 +78,23 @@ def test_fig9_table_aligns_each_curve_with_its_densities(tmp_path):
     # 250, 1000 (the 1k model's value), 3000, in that order
     assert row.count("<td>") == 3 and row.index("0.500") < row.index("0.700") < row.index("0.900")
     assert "<th>250</th><th>1000</th><th>3000</th>" in table
+
+
+def test_footer_names_each_models_budget_and_sums_recorded_compute(tmp_path):
+    import json
+
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        store.put(_row("table1/noise=0", "nkf", "chair", "s0", 0.9))
+    plan = {"preset": {"name": "quick", "steps": {"nkf": 500, "onet": 1500}, "batch_shapes": {"nkf": 1},
+                       "finetune_steps": {"nkf": 200}},
+            "jobs": {"nkf,all": {"shipped": False, "train_seconds": 1800.0}}, "needed": {"nkf,all": {}, "ns,x": {}}}
+    (tmp_path / "plan.json").write_text(json.dumps(plan))
+    lines = [{"kind": "train", "what": "nkf,all", "wall_s": 3600.0}, {"kind": "evaluate", "what": "t", "wall_s": 900.0}]
+    (tmp_path / "compute.jsonl").write_text("\n".join(json.dumps(x) for x in lines) + '\n{"kind": "tra')
+    footer = build_report(tmp_path, tmp_path / "report").read_text()
+    footer = footer[footer.index("<footer>"):]
+    assert "training steps NKF (ours) 500, OccNet 1500; shapes per step NKF (ours) 1" in footer
+    assert "&#x27;" not in footer[:footer.index("<h3>Not run")]  # no Python dict repr
+    assert "1 models trained here, 0.50 h of optimiser steps" in footer
+    assert "training 1.00 h, evaluation 0.25 h" in footer  # the line cut short is skipped
+    assert "model not trained yet: ns,x" in footer
