@@ -98,3 +98,15 @@ def test_footer_names_each_models_budget_and_sums_recorded_compute(tmp_path):
     assert "1 models trained here, 0.50 h of optimiser steps" in footer
     assert "training 1.00 h, evaluation 0.25 h" in footer  # the line cut short is skipped
     assert "model not trained yet: ns,x" in footer
+
+
+@pytest.mark.parametrize("conv_unseen, verdict", [(0.62, "not-supported"), (0.5, "supported")])
+def test_table3_claim_needs_nkf_to_lose_less_than_every_learned_baseline(tmp_path, conv_unseen, verdict):
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        for method, seen, unseen in (("nkf", 0.9, 0.873), ("onet", 0.6, 0.3), ("conv_onet", 0.6, conv_unseen)):
+            store.put(_row("table1/noise=0", method, "sofa", "s0", seen))
+            store.put(_row("table3/unseen", method, "sofa", "s0", unseen))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    claim = text[text.index("Out of category, NKF loses"):]
+    # NKF loses 3 %; a Conv-OccNet that gains (0.62) beats it, one that loses 17 % (0.5) does not
+    assert claim[:claim.index("</tr>")].count(f"class='{verdict}'") == 1
