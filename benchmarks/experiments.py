@@ -28,6 +28,7 @@ SEEN = ("airplane", "lamp", "display", "rifle", "chair", "cabinet")
 UNSEEN = ("bench", "car", "loudspeaker", "sofa", "table", "telephone", "watercraft")
 FEATURE_DIMS = (8, 16, 32, 64)
 FIG9_MODELS = ("nkf", "conv_onet", "onet")  # each evaluated at every density with its 1k weights ("-1k")
+ABLATION = "ablation"  # the ModelJob tag of the Table 5 models (trained with Preset.ablation_steps)
 
 
 @dataclass(frozen=True)
@@ -232,7 +233,7 @@ def table5(p: Preset) -> Experiment:
     for with_l1 in (False, True):
         for d in FEATURE_DIMS:
             job = ModelJob("nkf", overrides=() if d == 16 else (("backbone.features", d),),
-                           l1_weight=None if with_l1 else 0.0, tag="ablation")
+                           l1_weight=None if with_l1 else 0.0, tag=ABLATION)
             entries.append(_learned(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", "nkf", job))
     return Experiment("table5", "Ablation: feature dimension x L1 surface loss (mean IoU; 8 models, equal budgets)", (
         Setting("table5/ablation", InputSpec(1000), p.categories, tuple(entries), p.per_category),))

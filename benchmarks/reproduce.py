@@ -27,7 +27,7 @@ from typing import Any
 
 import torch
 
-from benchmarks.experiments import ModelJob, Preset, Setting, experiments, finetune_base, jobs
+from benchmarks.experiments import ABLATION, ModelJob, Preset, Setting, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
@@ -92,7 +92,7 @@ def model_config(job: ModelJob) -> Any:
 def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init: Path | None = None) -> TrainConfig:
     spec = MODELS[job.model]
     steps = preset.steps[job.model] if init is None else preset.finetune_steps[job.model]
-    if job.tag == "ablation" and preset.ablation_steps:
+    if job.tag == ABLATION and preset.ablation_steps:
         steps = preset.ablation_steps
     dataset = paths.nowalls if job.walls == "none" else paths.objects
     return TrainConfig(
