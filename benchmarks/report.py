@@ -462,7 +462,7 @@ table{border-collapse:collapse;margin:10px 0;font-size:13px}caption{text-align:l
 th,td{border:1px solid #ddd;padding:3px 7px;text-align:right;vertical-align:top}th{background:#f6f6f6}
 tbody th{text-align:left}.paper{color:#666;background:#fafafa}.best{font-weight:700;background:#eaf6ea}
 .sd{color:#888;font-size:11px}.ci{color:#999;font-size:10px}.na{color:#aaa}.note{color:#555;font-size:12px}
-.claims td{text-align:left}.supported{color:#17692a;font-weight:600}.not-supported{color:#a11;font-weight:600}
+.claims td,.claims th{text-align:left}.supported{color:#17692a;font-weight:600}.not-supported{color:#a11;font-weight:600}
 .not-run{color:#888}.supported-so-far{color:#6a7a1a;font-weight:600}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:820px;height:auto}
 footer{margin-top:30px;font-size:12px;color:#555;border-top:1px solid #ccc}
 """
