@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from nkf.constraints import offset_constraints
 from nkf.extraction import ExtractionConfig, extract_mesh
 from nkf.interface import InputError, Reconstruction, ReconstructionError, validate_cloud
 from nkf.kernels import neural_spline_kernel
@@ -43,22 +44,6 @@ class NeuralSplinesConfig:
     eval_dtype: str = "float32"
     eval_chunk: int = 1024
     max_points: int = 5000
-
-
-def constraints(points: np.ndarray, normals: np.ndarray, epsilon: float,
-                include_surface: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """The augmented points and targets.
-
-    points, normals: (n, 3).  Returns centres (3n, 3) ordered [X, X+, X-] (or
-    (2n, 3) [X+, X-] without the surface points, as NKF uses) and targets (3n,).
-    """
-    outside = points + epsilon * normals
-    inside = points - epsilon * normals
-    n = len(points)
-    if include_surface:
-        return (np.concatenate([points, outside, inside]),
-                np.concatenate([np.zeros(n), np.full(n, epsilon), np.full(n, -epsilon)]))
-    return np.concatenate([outside, inside]), np.concatenate([np.full(n, epsilon), np.full(n, -epsilon)])
 
 
 _DTYPES = {"float64": torch.float64, "float32": torch.float32}
@@ -96,9 +81,9 @@ class NeuralSplines:
             raise InputError(f"neural splines: {len(points)} points exceed max_points={self.config.max_points} "
                              "of the dense solve; subsample the cloud or raise max_points")
         dtype = _DTYPES[self.config.dtype]
-        centres_np, targets_np = constraints(points, normals, self.config.epsilon)
-        centres = torch.as_tensor(centres_np, dtype=dtype)
-        targets = torch.as_tensor(targets_np, dtype=dtype)
+        constraints = offset_constraints(torch.as_tensor(points, dtype=dtype), torch.as_tensor(normals, dtype=dtype),
+                                         self.config.epsilon, include_surface=True)
+        centres, targets = constraints.points, constraints.targets
         with torch.no_grad():
             gram = neural_spline_kernel(centres, centres)
             try:

@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from nkf.backbone import Backbone, BackboneConfig, interpolate
+from nkf.constraints import offset_constraints
 from nkf.model import TrainOutputs
 
 
@@ -118,11 +119,8 @@ class ConvOccNet(_OccupancyModel):
     def encode(self, points, normals):
         if not self.config.plus_minus:
             return self.backbone.grid_features(points, normals)
-        eps = self.config.epsilon
-        n = len(points)
-        all_points = torch.cat([points, points + eps * normals, points - eps * normals])
-        labels = torch.cat([points.new_zeros(n), points.new_ones(n), -points.new_ones(n)])[:, None]
-        return self.backbone.grid_features(all_points, normals.repeat(3, 1), labels)
+        constraints = offset_constraints(points, normals, self.config.epsilon, include_surface=True)
+        return self.backbone.grid_features(constraints.points, normals.repeat(3, 1), constraints.labels[:, None])
 
     def decode(self, grid, queries):
         return self.decoder(torch.cat([queries, interpolate(grid, queries)], dim=1))[:, 0]

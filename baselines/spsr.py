@@ -8,6 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from data_gen.meshclean import clean_mesh
+from data_gen.meshlab import MeshlabError, PoissonSettings, screened_poisson
+from data_gen.native import NativeCrash
 from nkf.extraction import ExtractionConfig
 from nkf.interface import Reconstruction, ReconstructionError, validate_cloud
 
@@ -40,22 +43,18 @@ class ScreenedPoisson:
 
     def reconstruct(self, points: np.ndarray, normals: np.ndarray,
                     extraction: ExtractionConfig = ExtractionConfig()) -> Reconstruction:
-        import pymeshlab
-
         # validate first: zero or NaN normals must never reach pymeshlab
         points, normals = validate_cloud(points, normals)
         start = time.perf_counter()
-        meshset = pymeshlab.MeshSet()
-        meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=points, v_normals_matrix=normals))
+        settings = PoissonSettings(depth=self.config.depth, samples_per_node=self.config.samples_per_node,
+                                   point_weight=self.config.point_weight, scale=self.config.scale,
+                                   threads=self.config.threads)
         try:
-            meshset.generate_surface_reconstruction_screened_poisson(
-                depth=self.config.depth, fulldepth=5, cgdepth=0, scale=self.config.scale,
-                samplespernode=self.config.samples_per_node, pointweight=self.config.point_weight,
-                iters=8, confidence=False, preclean=False, threads=self.config.threads)
-        except pymeshlab.PyMeshLabException as exc:
+            vertices, faces = screened_poisson(points, normals, settings)
+        except (MeshlabError, NativeCrash) as exc:
             raise ReconstructionError(f"screened poisson: {exc}") from None
-        out = meshset.current_mesh()
         # pymeshlab keeps the input's coordinates, so the mesh is already in the unit frame
-        mesh = trimesh.Trimesh(vertices=out.vertex_matrix(), faces=out.face_matrix(), process=True)
+        clean = clean_mesh(vertices, faces, "screened Poisson output", allow_empty=True)
+        mesh = trimesh.Trimesh(vertices=clean.vertices, faces=clean.faces, process=True)
         return Reconstruction(mesh, None, {"fit": time.perf_counter() - start},
                               {"faces": int(len(mesh.faces))})

@@ -18,7 +18,7 @@ import torch
 
 from baselines.neural_splines import NeuralSplines
 from baselines.spsr import ScreenedPoisson
-from benchmarks.metrics import GroundTruth, evaluate_mesh, iou
+from benchmarks.metrics import GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.runner import list_cases
 from data_gen import occupancy
@@ -73,7 +73,7 @@ def main() -> None:
             runs[label] = extract_mesh(field, config, hint_points=cloud.points)
             print(f"{label:15s} {runs[label].evaluations:9d} field evaluations, {time.perf_counter() - start:.1f} s")
         a, b = runs["coarse-to-fine"].mesh, runs["dense"].mesh
-        agree = iou(occupancy.inside(a.vertices, a.faces, shape.uniform_points),
+        agree = occupancy.iou(occupancy.inside(a.vertices, a.faces, shape.uniform_points),
                     occupancy.inside(b.vertices, b.faces, shape.uniform_points))
         print(f"IoU between the two meshes on {cases[0].name}: {agree:.4f}")
 

@@ -163,12 +163,14 @@ def add_reconstruct_parser(commands: argparse._SubParsersAction) -> None:
     rec.add_argument("--resolution", type=int, default=128, help="grid cells per axis (default 128)")
     rec.add_argument("--checkpoint", help="model checkpoint for learned methods (default: the shipped one)")
     rec.add_argument("--samples", type=int, default=3000, help="points sampled when the input is a mesh (default 3000)")
+    rec.add_argument("--set", action="append", default=[], metavar="METHOD.FIELD=VALUE",
+                     help="override a field of the method's config, e.g. --set spsr.depth=9")
     rec.set_defaults(handler=run_reconstruct)
 
 
 def run_reconstruct(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from benchmarks.reconstruct import read_cloud, reconstruct_cloud, write_mesh_atomic
-    from nkf.interface import InputError, ReconstructionError
+    from nkf.interface import InputError, ReconstructionError, one_line
 
     out = args.out
     if not out.parent.exists() or not os.access(out.parent, os.W_OK) or out.is_dir():
@@ -177,12 +179,15 @@ def run_reconstruct(args: argparse.Namespace, parser: argparse.ArgumentParser) -
     if out.suffix.lower() not in (".ply", ".obj", ".off", ".stl", ".glb"):
         print(f"nkf-bench: error: {out}: unsupported mesh format {out.suffix!r}", file=sys.stderr)
         return 2
-    overrides = {"checkpoint": args.checkpoint} if args.checkpoint else None
+    sets = _parse_overrides(args.set, parser)
+    if set(sets) - {args.method}:
+        parser.error(f"--set names {', '.join(sorted(set(sets) - {args.method}))}, but the method is {args.method}")
+    overrides = {**sets.get(args.method, {}), **({"checkpoint": args.checkpoint} if args.checkpoint else {})}
     try:
         points, normals = read_cloud(args.input, args.samples)
         result = reconstruct_cloud(points, normals, args.method, args.resolution, overrides, str(args.input))
     except (InputError, ReconstructionError, ValueError) as exc:
-        print(f"nkf-bench: error: {exc}", file=sys.stderr)
+        print(f"nkf-bench: error: {one_line(exc)}", file=sys.stderr)
         return 2
     if len(result.mesh.faces) == 0:
         print(f"nkf-bench: error: {args.input}: {args.method} produced an empty surface", file=sys.stderr)

@@ -26,6 +26,7 @@ from scipy.spatial import cKDTree
 
 from benchmarks.registry import Registry
 from data_gen import occupancy
+from data_gen.meshclean import clean_trimesh
 
 F_SCORE_TAUS = {"fscore_1": 0.01, "fscore_1_5": 0.015, "fscore_2": 0.02}
 
@@ -108,12 +109,6 @@ def f_score(accuracy: np.ndarray, completeness: np.ndarray, tau: float) -> float
     return 0.0 if precision + recall == 0 else 2.0 * precision * recall / (precision + recall)
 
 
-def iou(pred: np.ndarray, gt: np.ndarray) -> float:
-    """Intersection over union of two boolean occupancy vectors (n,)."""
-    union = np.logical_or(pred, gt).sum()
-    return float(np.logical_and(pred, gt).sum() / union) if union else 0.0
-
-
 def surface_metrics(pred_points: np.ndarray, pred_normals: np.ndarray, gt_points: np.ndarray,
                     gt_normals: np.ndarray) -> dict[str, float]:
     """Chamfer, normal consistency and F-scores between two oriented point samples (n, 3) / (m, 3)."""
@@ -131,13 +126,17 @@ def surface_metrics(pred_points: np.ndarray, pred_normals: np.ndarray, gt_points
 def evaluate_mesh(mesh: trimesh.Trimesh | None, gt: GroundTruth, rng: np.random.Generator,
                   n_samples: int = 100_000) -> MeshMetrics:
     """Score a predicted ``mesh`` (unit frame) against ``gt``; None or an empty mesh scores :data:`EMPTY`."""
-    if mesh is None or len(mesh.faces) == 0 or mesh.area <= 0:
+    if mesh is None or len(mesh.faces) == 0:
+        return EMPTY
+    # faces with NaN corners or no area can be neither sampled nor tested against
+    mesh = clean_trimesh(mesh, "predicted mesh", allow_empty=True)
+    if len(mesh.faces) == 0 or not mesh.area > 0:
         return EMPTY
     points, face_index = trimesh.sample.sample_surface(mesh, n_samples, seed=rng)
     normals = mesh.face_normals[face_index]
     surface = surface_metrics(np.asarray(points), np.asarray(normals), gt.surface_points, gt.surface_normals)
     occ = occupancy.inside(mesh.vertices, mesh.faces, gt.uniform_points)
-    return MeshMetrics(iou=iou(occ, gt.uniform_occupancy), **surface)
+    return MeshMetrics(iou=occupancy.iou(occ, gt.uniform_occupancy), **surface)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmarks.metrics import METRICS
+from benchmarks.metrics import METRICS, Aggregate, aggregate
 from benchmarks.store import ResultRow
 
 BOOTSTRAP_SAMPLES = 1000
@@ -34,8 +34,9 @@ class Stat:
     failed: int
 
 
-def class_mean(values: np.ndarray, categories: np.ndarray) -> float:
-    return float(np.mean([values[categories == c].mean() for c in np.unique(categories)]))
+def summarise(rows: Sequence[ResultRow], metric: str) -> Aggregate:
+    """``metric`` over ``rows`` aggregated both ways (:func:`benchmarks.metrics.aggregate`)."""
+    return aggregate((r.category, r.metrics[metric]) for r in rows)
 
 
 def stat(rows: Sequence[ResultRow], metric: str, seed: int = 0) -> Stat:
@@ -51,16 +52,13 @@ def stat(rows: Sequence[ResultRow], metric: str, seed: int = 0) -> Stat:
     for b in range(BOOTSTRAP_SAMPLES):
         boots[b] = np.mean([values[rng.choice(g, len(g))].mean() for g in groups])
     low, high = np.percentile(boots, [2.5, 97.5])
-    return Stat(class_mean(values, cats), float(values.std()), float(low), float(high), len(rows),
+    return Stat(summarise(rows, metric).class_mean, float(values.std()), float(low), float(high), len(rows),
                 sum(r.status != "ok" for r in rows))
 
 
 def per_category(rows: Sequence[ResultRow], metric: str) -> dict[str, float]:
     """Mean of ``metric`` per category."""
-    by: dict[str, list[float]] = defaultdict(list)
-    for r in rows:
-        by[r.category].append(r.metrics[metric])
-    return {c: float(np.mean(v)) for c, v in sorted(by.items())}
+    return summarise(rows, metric).per_class
 
 
 def ranks(values: dict[str, float], metric: str) -> dict[str, int]:

@@ -22,6 +22,10 @@ from importlib import resources
 import numpy as np
 import trimesh
 
+from data_gen.meshclean import clean_mesh, clean_trimesh
+from data_gen.meshlab import MeshlabError, quadric_decimation
+from data_gen.native import NativeCrash
+
 DEFAULT_MAX_FACES = 15000
 _STYLE = (
     "display:flex;flex-wrap:wrap;gap:10px;align-items:flex-start;margin:8px 0;"
@@ -38,31 +42,20 @@ def _is_empty(mesh: trimesh.Trimesh | None) -> bool:
 def decimate(mesh: trimesh.Trimesh, max_faces: int = DEFAULT_MAX_FACES) -> trimesh.Trimesh:
     """``mesh`` itself when it has at most ``max_faces`` faces, else a quadric-decimated copy.
 
-    The result is deterministic: the same input gives the same vertices and faces.
+    The mesh is cleaned first (pymeshlab's decimation segfaults on zero-area and
+    duplicated faces) and decimated in a child process, so a crash raises
+    :class:`data_gen.native.NativeCrash` instead of ending the report.  The
+    result is deterministic: the same input gives the same vertices and faces.
     """
     if max_faces < 1:
         raise ValueError(f"max_faces must be positive, got {max_faces}")
     if len(mesh.faces) <= max_faces:
         return mesh
-    import pymeshlab
-
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    faces = np.asarray(mesh.faces, dtype=np.int32)
-    target = max_faces
-    for _ in range(4):
-        meshset = pymeshlab.MeshSet()
-        meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=faces))
-        meshset.meshing_decimation_quadric_edge_collapse(
-            targetfacenum=target, preservenormal=True, autoclean=True)
-        result = meshset.current_mesh()
-        out_vertices, out_faces = result.vertex_matrix(), result.face_matrix()
-        if len(out_faces) <= max_faces:
-            break
-        # the collapse can stop a little above the target; aim lower and retry
-        target = max(1, int(target * max_faces / len(out_faces)) - 1)
-    else:
-        raise RuntimeError(f"could not decimate {len(mesh.faces)} faces to at most {max_faces}")
-    return trimesh.Trimesh(vertices=out_vertices, faces=out_faces, process=False)
+    clean = clean_mesh(mesh.vertices, mesh.faces, "mesh to decimate", allow_empty=True)
+    if len(clean.faces) <= max_faces:
+        return clean.trimesh()
+    vertices, faces = quadric_decimation(clean.vertices, clean.faces, max_faces)
+    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
 
 def _b64(array: np.ndarray) -> str:
@@ -78,14 +71,18 @@ def mesh_payload(mesh: trimesh.Trimesh | None, max_faces: int = DEFAULT_MAX_FACE
     Meshes above ``max_faces`` faces are decimated first (see :func:`decimate`).
     A missing or face-less mesh gives an empty payload, shown as "no surface".
     """
+    empty = {"empty": True, "vertexCount": 0, "faceCount": 0, "positions": "", "indices": "", "bounds": None}
     if _is_empty(mesh):
-        return {"empty": True, "vertexCount": 0, "faceCount": 0,
-                "positions": "", "indices": "", "bounds": None}
+        return empty
+    # faces with NaN corners or no area are dropped: the page shows what is left
+    mesh = clean_trimesh(mesh, "mesh to show", allow_empty=True)
+    if _is_empty(mesh):
+        return empty
     small = decimate(mesh, max_faces)
     positions = np.asarray(small.vertices, dtype="<f4")
     indices = np.asarray(small.faces, dtype="<u4")
-    if not np.all(np.isfinite(positions)):
-        raise ValueError("mesh has non-finite vertex coordinates")
+    if not np.isfinite(positions).all():  # finite in float64 but beyond float32
+        return empty
     return {
         "empty": False,
         "vertexCount": int(len(positions)),
@@ -134,15 +131,22 @@ def viewer_figure(items: list[tuple[str, trimesh.Trimesh | None]], figure_id: st
     size = int(size)
     if size < 16:
         raise ValueError(f"size must be at least 16 pixels, got {size}")
-    payloads = [mesh_payload(mesh, max_faces) for _, mesh in items]
+    payloads, captions = [], []
+    for caption, mesh in items:
+        try:
+            payloads.append(mesh_payload(mesh, max_faces))
+            captions.append(str(caption))
+        except (NativeCrash, MeshlabError):  # one mesh the decimation cannot take must not cost the whole report
+            payloads.append(mesh_payload(None))
+            captions.append(f"{caption} (no preview: the decimation failed)")
     frame = _common_frame(payloads)
     parts = [f'<div class="mv-figure" id="{html.escape(figure_id)}" data-mv-figure '
              f'style="{_STYLE}">',
              f'<script type="application/json" class="mv-frame">{script_json(frame)}</script>']
     caption_style = _CAPTION_STYLE.format(size=size)
-    for index, ((caption, _), payload) in enumerate(zip(items, payloads)):
-        label = html.escape(str(caption))
-        data = dict(payload, caption=str(caption))
+    for index, (caption, payload) in enumerate(zip(captions, payloads)):
+        label = html.escape(caption)
+        data = dict(payload, caption=caption)
         parts.append(
             f'<figure class="mv-view" style="{_VIEW_STYLE}">'
             f'<canvas class="mv-canvas" data-size="{size}" data-index="{index}" width="{size}" '

@@ -16,6 +16,8 @@ import igl
 import numpy as np
 import trimesh
 
+from data_gen.meshclean import clean_mesh
+
 _CHUNK = 200_000
 EXACT_MAX_FACES = 1000
 MAX_EDGE = 0.05
@@ -24,12 +26,17 @@ MAX_EDGE = 0.05
 def winding_number(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Generalised winding number of ``points`` : (n, 3) w.r.t. the mesh.
 
-    vertices: (v, 3) float, faces: (f, 3) int.  Returns (n,) float64; about 1
+    vertices: (v, 3) float, faces: (f, 3) int; the mesh is cleaned first
+    (:func:`data_gen.meshclean.clean_mesh`: faces with bad indices, NaN
+    vertices, null area or a duplicate are dropped).  Returns (n,) float64; about 1
     inside a closed, outward-oriented mesh and 0 outside.
     """
-    v = np.ascontiguousarray(vertices, dtype=np.float64)
-    f = np.ascontiguousarray(faces, dtype=np.int64)
     q = np.ascontiguousarray(points, dtype=np.float64)
+    if q.ndim != 2 or q.shape[1] != 3 or not np.isfinite(q).all():
+        raise ValueError(f"query points must be finite with shape (n, 3), got {q.shape}")
+    # libigl reads indices unchecked: only clean faces reach it (zero-area ones add nothing anyway)
+    clean = clean_mesh(vertices, faces, "winding-number mesh", allow_empty=True)
+    v, f = clean.vertices, clean.faces
     if len(q) == 0:
         return np.zeros(0)
     if len(f) == 0:
@@ -51,6 +58,12 @@ def inside(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.nd
     The absolute value makes the answer independent of the mesh's orientation.
     """
     return np.abs(winding_number(vertices, faces, points)) > 0.5
+
+
+def iou(pred: np.ndarray, gt: np.ndarray) -> float:
+    """Intersection over union of two boolean occupancy vectors (n,); 0 when both are empty."""
+    union = np.logical_or(pred, gt).sum()
+    return float(np.logical_and(pred, gt).sum() / union) if union else 0.0
 
 
 def pack(occupancy: np.ndarray) -> np.ndarray:

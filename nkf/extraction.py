@@ -177,7 +177,14 @@ def extract_mesh(field: Field, config: ExtractionConfig = ExtractionConfig(),
 
 
 def mesh_from_grid(values: np.ndarray, resolution: int) -> trimesh.Trimesh:
-    """Marching cubes on a (r+1)^3 grid of f over the box; an empty mesh if f never changes sign."""
+    """Marching cubes on a (r+1)^3 grid of f over the box; an empty mesh if f never changes sign.
+
+    Raises ValueError when f is NaN or infinite anywhere: a broken field must
+    fail loudly, not pass as an empty surface.
+    """
+    bad = int(values.size - np.isfinite(values).sum())
+    if bad:
+        raise ValueError(f"the field is NaN or infinite at {bad} of {values.size} grid points")
     if not (values.min() < 0 < values.max()):
         return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
     step = 2 * BOX_HALF / resolution

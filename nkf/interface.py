@@ -25,6 +25,11 @@ class ReconstructionError(RuntimeError):
     """A method failed on a valid input (e.g. the solver broke down)."""
 
 
+def one_line(exc: BaseException | str) -> str:
+    """An error's message on one line (library messages may span several), for a user-facing error."""
+    return " ".join(str(exc).split())
+
+
 @dataclass(frozen=True)
 class Reconstruction:
     """mesh: unit frame (may be empty); field: f(points (n,3)) -> (n,), or None;

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from nkf.device import resolve_device
 from nkf.extraction import ExtractionConfig, extract_mesh
 from nkf.interface import InputError, Reconstruction, validate_cloud
 
@@ -94,8 +95,7 @@ class LearnedMethod:
         self.model = build(config_from_dict(config_type, meta["model_config"]))
         self.model.load_state_dict(state["model"])
         self.model.eval()
-        want = config.device if config.device != "auto" else ("cuda" if torch.cuda.is_available() else "cpu")
-        self.device = torch.device(want)
+        self.device = resolve_device(config.device)
         self.model.to(self.device)
         self.checkpoint_hash = _file_hash(str(path.resolve()), path.stat().st_mtime)
 

@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from nkf.backbone import Backbone, BackboneConfig, interpolate
+from nkf.constraints import offset_constraints
 from nkf.kernels import neural_spline_kernel
 from nkf.solve import ridge_solve_differentiable
 
@@ -101,8 +102,8 @@ class NeuralKernelField(nn.Module):
         start = time.perf_counter()
         grid = self.backbone.grid_features(points, normals)
         encoded = time.perf_counter()
-        centres = torch.cat([points + eps * normals, points - eps * normals])
-        targets = torch.cat([points.new_full((len(points),), eps), points.new_full((len(points),), -eps)])
+        constraints = offset_constraints(points, normals, eps, include_surface=False)
+        centres, targets = constraints.points, constraints.targets
         lifted = self.lift(grid, centres)
         gram = neural_spline_kernel(lifted, lifted)
         if self.weight_net is None:

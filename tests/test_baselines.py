@@ -3,11 +3,12 @@ import pytest
 import torch
 import trimesh
 
-from baselines.neural_splines import NeuralSplines, NeuralSplinesConfig, constraints
+from baselines.neural_splines import NeuralSplines, NeuralSplinesConfig
 from baselines.spsr import ScreenedPoisson
 from benchmarks.metrics import GroundTruth, evaluate_mesh
 from data_gen import occupancy
 from data_gen.sampling import sample_surface, sample_uniform
+from nkf.constraints import offset_constraints
 from nkf.extraction import ExtractionConfig
 from nkf.interface import InputError
 from nkf.kernels import neural_spline_kernel
@@ -30,11 +31,13 @@ def sphere_gt(mesh, seed=1):
 def test_constraints_layout():
     p = np.zeros((2, 3))
     n = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
-    c, y = constraints(p, n, 0.01)
-    assert c.shape == (6, 3) and y.tolist() == [0, 0, 0.01, 0.01, -0.01, -0.01]
-    np.testing.assert_allclose(c[2], [0, 0.01, 0])  # outside point along the normal gets +eps
-    c2, y2 = constraints(p, n, 0.01, include_surface=False)
-    assert c2.shape == (4, 3) and y2.tolist() == [0.01, 0.01, -0.01, -0.01]
+    c = offset_constraints(torch.as_tensor(p), torch.as_tensor(n), 0.01, include_surface=True)
+    assert c.points.shape == (6, 3) and c.targets.tolist() == [0, 0, 0.01, 0.01, -0.01, -0.01]
+    assert c.labels.tolist() == [0, 0, 1, 1, -1, -1]
+    np.testing.assert_allclose(c.points[2], [0, 0.01, 0])  # outside point along the normal gets +eps
+    c2 = offset_constraints(torch.as_tensor(p), torch.as_tensor(n), 0.01, include_surface=False)
+    assert c2.points.shape == (4, 3) and c2.targets.tolist() == [0.01, 0.01, -0.01, -0.01]
+    np.testing.assert_allclose(c2.points[3], [-0.01, 0, 0])  # inside point against the normal gets -eps
 
 
 def test_fit_interpolates_constraints_as_lambda_vanishes():
@@ -42,8 +45,8 @@ def test_fit_interpolates_constraints_as_lambda_vanishes():
     errors = []
     for reg in (1e-4, 1e-7, 1e-10):
         field = NeuralSplines(NeuralSplinesConfig(regularization=reg, eval_dtype="float64")).fit(points, normals)
-        centres, targets = constraints(points, normals, 0.005)
-        errors.append(np.abs(field(centres) - targets).max())
+        c = offset_constraints(torch.as_tensor(points), torch.as_tensor(normals), 0.005, include_surface=True)
+        errors.append(np.abs(field(c.points.numpy()) - c.targets.numpy()).max())
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 1e-5
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from benchmarks.metrics import iou
+from data_gen.occupancy import iou
 from data_gen import occupancy
 from nkf.extraction import ExtractionConfig, extract_mesh
 
