@@ -9,7 +9,6 @@ Python use::
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ import numpy as np
 import trimesh
 
 from benchmarks import methods as registry
+from data_gen.files import atomic_path
 from data_gen.frame import Normalisation
 from nkf.extraction import ExtractionConfig
 from nkf.interface import InputError, Reconstruction, validate_cloud
@@ -101,11 +101,7 @@ def reconstruct_cloud(points: np.ndarray, normals: np.ndarray, method: str = "ns
     return CloudReconstruction(mesh, unit, norm)
 
 
-def write_mesh_atomic(mesh: trimesh.Trimesh, out: Path) -> None:
-    """Export ``mesh`` to ``out`` (format from the suffix) through a temporary file."""
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp{out.suffix}")
-    try:
-        mesh.export(tmp)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
+def write_mesh_atomic(mesh: trimesh.Trimesh, out: Path, file_type: str | None = None) -> None:
+    """Export ``mesh`` to ``out`` (format from ``file_type`` or the suffix) through :func:`atomic_path`."""
+    with atomic_path(Path(out)) as tmp:
+        mesh.export(tmp, file_type=file_type)

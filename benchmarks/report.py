@@ -589,6 +589,5 @@ def build_report(results: Path, out: Path) -> Path:
            f"{''.join(page.sections)}{_footer(rows, plan, page)}<script>{viewer_script()}</script></body></html>")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "index.html", doc)
-    (out / "index.html").chmod(0o644)  # a page to publish, not a private temporary
+    write_text_atomic(out / "index.html", doc, mode=0o644)  # a page to publish: readable whatever the umask
     return out / "index.html"

@@ -32,10 +32,10 @@ from benchmarks.methods import CHECKPOINTS, MODELS
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import SplitCounts, build_dataset
-from data_gen.files import dumps_json, write_text_atomic
+from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
 from nkf.learned import config_with_overrides
-from nkf.train import TrainConfig, train
+from nkf.train import TrainConfig, train, train_seconds
 
 Log = Callable[[str], None]
 
@@ -66,7 +66,7 @@ def checkpoint_summary(path: Path) -> dict[str, Any]:
     """What plan.json says of a checkpoint: where, whether shipped, its steps and optimiser-step seconds."""
     meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
     return {"checkpoint": str(path), "shipped": path.parent == CHECKPOINTS, "steps": meta.get("steps"),
-            "train_seconds": meta.get("train_seconds"), "val_iou": meta.get("val_iou")}
+            "train_seconds": train_seconds(path), "val_iou": meta.get("val_iou")}
 
 
 def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> None:
@@ -173,6 +173,8 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
                          "noise": j.noise, "partial": j.partial, "points": j.n_points, "walls": j.walls}
                  for j in needed}
     paths.out.mkdir(parents=True, exist_ok=True)
+    # what a killed call left half-written (plan, report, meshes, checkpoints) is never read, only removed
+    remove_stale_temporaries(paths.out, recursive=True)
     ensure_data(preset, paths, any(j.walls == "none" for j in needed), log)
     checkpoints: dict[str, Path] = {}
     plan = {"preset": dataclasses.asdict(preset), "experiments": [e.name for e in exps],

@@ -6,7 +6,6 @@ import dataclasses
 import datetime as dt
 import hashlib
 import json
-import os
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -19,8 +18,10 @@ import trimesh
 from benchmarks import methods as method_registry
 from benchmarks.metrics import EMPTY, GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
+from benchmarks.reconstruct import write_mesh_atomic
 from benchmarks.store import ResultRow, ResultStore
 from data_gen.dataset import ROOM_CATEGORY
+from data_gen.files import remove_stale_temporaries
 from data_gen.inputs import InputSpec, shape_input
 from data_gen.shapefiles import is_complete, load_shape
 from nkf.extraction import ExtractionConfig
@@ -122,13 +123,6 @@ def row_key(experiment: str, method: str, cfg_hash: str, checkpoint: str, case: 
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
-def _write_mesh(mesh: trimesh.Trimesh, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    mesh.export(tmp, file_type="ply")
-    os.replace(tmp, path)
-
-
 def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunConfig, key: str) -> ResultRow:
     """Reconstruct and score one case; failures become rows with status 'failed'."""
     shape = load_shape(case.path)
@@ -142,7 +136,7 @@ def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunCon
             status, error = "failed", "empty mesh (the field has no zero crossing in the box)"
         else:
             out = config.meshes / config.experiment / f"{method_name}-{cfg_hash}" / case.category / f"{case.shape_id}.ply"
-            _write_mesh(recon.mesh, out)
+            write_mesh_atomic(recon.mesh, out, file_type="ply")
             mesh_path = str(out)
     except (ReconstructionError, InputError) as exc:
         status, error, recon = "failed", str(exc), None
@@ -171,6 +165,7 @@ def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None 
     built = {label: method_registry.build(config.aliases.get(label, label), overrides)
              for label, overrides in config.methods.items()}
     summary = RunSummary()
+    remove_stale_temporaries(config.meshes / config.experiment, recursive=True)  # meshes a kill cut short
     jobs = [(name, case) for name in built for case in cases]
     with ResultStore(config.results) as store:
         iterator = progress(jobs, len(jobs)) if progress else jobs

@@ -20,7 +20,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,10 +30,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from data_gen.files import atomic_path, dumps_json, remove_stale_temporaries, write_text_atomic
 from data_gen.inputs import InputSpec, make_input, shape_input
 from data_gen.shapefiles import ShapeData, load_shape
 
 
+TIMING = "timing.json"  # wall-clock seconds of a finished run, beside its model.pt
 RESUMABLE_FIELDS = ("steps", "val_every", "checkpoint_every", "threads", "device", "lr_drop_at")
 
 
@@ -180,9 +181,11 @@ def validation_iou(model: nn.Module, cache: ShapeCache, names: list[str], config
 
 
 def _save_atomic(obj: dict[str, Any], path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    """``torch.save`` through :func:`atomic_path`: a kill leaves the old file or the new one, never half."""
+    # through a file object: given a path, torch.save names the archive's folder after the (random)
+    # temporary name, and the bytes, which the result keys hash, would differ from save to save
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        torch.save(obj, fh)
 
 
 def write_curves(history: list[dict[str, float]], out: Path) -> None:
@@ -190,11 +193,10 @@ def write_curves(history: list[dict[str, float]], out: Path) -> None:
     if not history:
         return
     keys = sorted({k for row in history for k in row})
-    with open(out / ".history.csv.tmp", "w", newline="") as fh:
+    with atomic_path(out / "history.csv") as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=keys)
         writer.writeheader()
         writer.writerows(history)
-    os.replace(out / ".history.csv.tmp", out / "history.csv")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -217,9 +219,11 @@ def write_curves(history: list[dict[str, float]], out: Path) -> None:
     # one legend above the axes, where it covers neither curve
     fig.legend(loc="upper center", ncol=2, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.92))
-    fig.savefig(out / ".curves.png.tmp.png", dpi=90)
-    plt.close(fig)
-    os.replace(out / ".curves.png.tmp.png", out / "curves.png")
+    try:
+        with atomic_path(out / "curves.png") as tmp:
+            fig.savefig(tmp, dpi=90)
+    finally:
+        plt.close(fig)
 
 
 def train(model: nn.Module, model_name: str, model_config: Any, config: TrainConfig, out: Path,
@@ -227,7 +231,9 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     """Train ``model`` (resuming from ``out/last.pt`` if present); returns the final checkpoint dict.
 
     Writes ``out/last.pt`` (resumable), ``out/best.pt`` (best validation weights),
-    ``out/model.pt`` (the best weights + configs, for inference), ``out/history.csv``, ``out/curves.png``.
+    ``out/model.pt`` (the best weights + configs, for inference; its bytes depend only on the run's
+    settings and data, not on timing or on kills), ``out/timing.json`` (optimiser-step seconds),
+    ``out/history.csv``, ``out/curves.png``.  The returned meta also holds ``train_seconds``.
     """
     torch.set_num_threads(config.threads)
     device = _device(config.device)
@@ -254,6 +260,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         except FileNotFoundError:
             pass
     out.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(out)  # half-written checkpoints or curves of a killed run
     model.to(device)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
     rng = np.random.default_rng(config.seed)
@@ -328,9 +335,21 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         best = torch.load(out / "best.pt", weights_only=True)
         weights, selected = best["model"], best["step"]
     final = {"model": weights, "meta": {
-        **meta, "steps": config.steps, "selected_step": selected, "train_seconds": seconds,
+        **meta, "steps": config.steps, "selected_step": selected,
         "val_iou": next((r["val_iou"] for r in history if r["step"] == selected and "val_iou" in r), None),
         "final_val_iou": next((r["val_iou"] for r in reversed(history) if "val_iou" in r), None)}}
+    # model.pt's bytes name the model in result keys (its hash), so they must not hold wall-clock time:
+    # the same run, killed and resumed or not, writes the same file; its seconds go to timing.json, first,
+    # so that a finished model.pt always has them
+    write_text_atomic(out / TIMING, dumps_json({"train_seconds": seconds, "steps": config.steps}))
     _save_atomic(final, out / "model.pt")
     write_curves(history, out)
-    return final
+    return {**final, "meta": {**final["meta"], "train_seconds": seconds}}
+
+
+def train_seconds(checkpoint: Path) -> float | None:
+    """Optimiser-step seconds of a ``model.pt``: from its ``timing.json``, else its meta (older files)."""
+    timing = Path(checkpoint).with_name(TIMING)
+    if timing.is_file():
+        return json.loads(timing.read_text())["train_seconds"]
+    return torch.load(checkpoint, weights_only=True, map_location="cpu")["meta"].get("train_seconds")

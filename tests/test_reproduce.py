@@ -71,9 +71,17 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
     assert {c["kind"] for c in compute} == {"train", "evaluate"} and all(c["wall_s"] > 0 for c in compute)
     # every setting that computed rows; Fig. 9 at 1k points only copies rows of Table 1
     assert {c["what"] for c in compute if c["kind"] == "evaluate"} == experiments_stored - {"fig9/points=1000"}
+    # a killed call's half-written files (their writer is gone) are removed by the next one
+    stale = [paths.out / "models" / "nkf,room,noise=0,n=1000,walls=none" / ".last.pt.999999999-0123abcd.tmp.pt",
+             paths.out / "meshes" / "table2" / ".test_00000.ply.999999999-0123abcd.tmp.ply",
+             paths.out / ".plan.json.999999999-0123abcd.tmp.json"]
+    for path in stale:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("half")
     # a rerun trains nothing and adds no rows
     again = []
     reproduce(None, TINY, paths, log=again.append)
+    assert not any(path.exists() for path in stale)
     assert not [line for line in again if line.startswith("train ")]
     assert all(" 0 new rows" in line for line in again if "new rows" in line)
     with sqlite3.connect(db) as con:

@@ -7,7 +7,7 @@ from baselines.occnet import OccNet
 from data_gen.shapefiles import load_shape
 from nkf.backbone import BackboneConfig
 from nkf.model import NeuralKernelField, NKFConfig
-from nkf.train import TrainConfig, draw_batch, loss_of, train
+from nkf.train import TrainConfig, draw_batch, loss_of, train, train_seconds
 
 SMALL = BackboneConfig(grid=16, point_channels=16, unet_channels=(16, 32), features=8, groups=4)
 
@@ -106,3 +106,22 @@ def test_init_starts_from_a_checkpoint_and_refuses_another_model(tmp_path, tiny_
     with pytest.raises(ValueError, match="holds a 'nkf' model"):
         train(OccNet(), "onet", None, config, tmp_path / "c")
     assert not (tmp_path / "c").exists()
+
+
+def test_a_resumed_run_writes_the_same_model_file_as_an_uninterrupted_one(tmp_path, tiny_train_dataset):
+    # model.pt's hash names the model in result keys: it must not depend on kills or on timing
+    config = TrainConfig(**{**_config(tiny_train_dataset, 6).__dict__, "threads": 1})
+    torch.manual_seed(0)
+    a = NeuralKernelField(NKFConfig(backbone=SMALL))
+    once = train(a, "nkf", a.config, config, tmp_path / "once")
+    torch.manual_seed(0)
+    b = NeuralKernelField(NKFConfig(backbone=SMALL))
+    train(b, "nkf", b.config, TrainConfig(**{**config.__dict__, "steps": 3}), tmp_path / "twice")
+    (tmp_path / "twice" / "model.pt").unlink()  # as if killed after the step-3 checkpoint
+    torch.manual_seed(1)
+    c = NeuralKernelField(NKFConfig(backbone=SMALL))
+    train(c, "nkf", c.config, config, tmp_path / "twice")
+    assert (tmp_path / "once" / "model.pt").read_bytes() == (tmp_path / "twice" / "model.pt").read_bytes()
+    assert once["meta"]["train_seconds"] > 0 and "train_seconds" not in torch.load(
+        tmp_path / "once" / "model.pt", weights_only=True)["meta"]
+    assert train_seconds(tmp_path / "once" / "model.pt") == once["meta"]["train_seconds"]
