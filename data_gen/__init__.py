@@ -1,3 +1,3 @@
 """Dataset generation: procedural shapes, local meshes and synthetic rooms, with samples."""
 
-GENERATOR_VERSION = "1.0"
+GENERATOR_VERSION = "1.1"

@@ -1,11 +1,13 @@
 """Solid-modelling primitives on top of manifold3d.
 
 Every shape generator builds its object from these parts and joins them with
-:func:`union`, so every mesh the data stage writes is watertight and manifold by
-construction.  Each boolean call makes manifold3d evaluate everything built so
-far and costs about a millisecond per part: cut detail out of a body rather than
-adding many small parts, and join once at the end.  Lengths are in arbitrary units; :func:`normalise` maps the result
-into the unit frame afterwards.  Convention: +y is up, objects face +z.
+:func:`union`; the data stage writes what :func:`finish` makes of it: unit
+frame, any edge or point where parts merely touch filled, and verified to
+load as a closed solid (see "merge safety" below).  Each boolean call makes
+manifold3d evaluate everything built so far and costs about a millisecond per
+part: cut detail out of a body rather than adding many small parts, and join
+once at the end.  Lengths are in arbitrary units; :func:`normalise` maps the
+result into the unit frame afterwards.  Convention: +y is up, objects face +z.
 """
 
 from __future__ import annotations
@@ -270,3 +272,201 @@ def to_trimesh(solid: m3.Manifold) -> trimesh.Trimesh:
     vertices = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
     faces = np.asarray(mesh.tri_verts, dtype=np.int64)
     return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+
+
+# --- merge safety -----------------------------------------------------------
+#
+# Where parts of a union touch along an edge or at a point instead of
+# overlapping (typically an edge of one part lying exactly in a face of
+# another: a rod's end cap flush with a face, a loft ring in a box's face
+# plane), the result is not a 2-manifold in space.  manifold3d still returns a
+# mesh that is manifold *by index*: it keeps one copy of each shared vertex
+# per side, often with a zero-volume sliver between them.  A loader that
+# merges vertices by position (trimesh's default) fuses the copies, and the
+# contact edge ends up with four faces: not watertight.  Generators avoid such
+# placements (see their comments); as a safety net, :func:`seal_contacts` fills
+# every remaining contact with a thin rod, so the parts share volume there
+# instead of a zero-width seam, and :func:`verified_mesh` checks the result.
+
+# edges shorter than this (unit frame) are points: far below any modelled feature
+CONTACT_TOLERANCE = 1e-6
+# radius of the rods that fill a contact (unit frame: 0.1% of the shape's size)
+SEAL_RADIUS = 1e-3
+SEAL_ROUNDS = 3
+SEAL_SCALES = (1.0, 2.0, 4.0)  # rod radii tried in turn, in units of SEAL_RADIUS
+
+
+def merged_view(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """``mesh`` as a user's loader sees it: vertices merged by position (trimesh's default processing)."""
+    return trimesh.Trimesh(vertices=np.asarray(mesh.vertices, dtype=np.float64),
+                           faces=np.asarray(mesh.faces, dtype=np.int64), process=True)
+
+
+def _bad_edges(merged: trimesh.Trimesh) -> np.ndarray:
+    """(e, 2) vertex indices of ``merged``'s edges not shared by exactly two faces."""
+    edges, counts = np.unique(merged.edges_sorted, axis=0, return_counts=True)
+    return edges[counts != 2]
+
+
+def _merged_points(mesh: trimesh.Trimesh, merged: trimesh.Trimesh) -> np.ndarray:
+    """(p, 3) positions where the merge fused several vertices of ``mesh`` into one of ``merged``.
+
+    A solid that is manifold by index only has such copies where its parts
+    touch; ``merged`` keeps ``mesh``'s face order, so faces map the indices.
+    """
+    target = np.full(len(mesh.vertices), -1, dtype=np.int64)
+    target[np.asarray(mesh.faces).ravel()] = np.asarray(merged.faces).ravel()
+    target = target[target >= 0]
+    fused = np.bincount(target, minlength=len(merged.vertices)) > 1
+    return np.asarray(merged.vertices, dtype=np.float64)[fused]
+
+
+def contact_defects(mesh: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
+    """Where ``mesh`` stops being a closed 2-manifold once vertices are merged by position.
+
+    Returns (segments (e, 2, 3): endpoints of edges that do not have exactly two
+    faces after the merge; points (p, 3): places where the merge fused several
+    vertices, i.e. contact points and the ends of contact edges).  Both are
+    empty for a merge-safe mesh.
+    """
+    merged = merged_view(mesh)
+    segments = merged.vertices[_bad_edges(merged)].reshape(-1, 2, 3)
+    points = _merged_points(mesh, merged)
+    # an edge the merge collapsed to a point is filled like a contact point
+    short = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1) < CONTACT_TOLERANCE
+    if short.any():
+        points = np.unique(np.concatenate([points, segments[short, 0]]), axis=0)
+    return segments[~short], points
+
+
+# the seals' facets must not line up with the axis-aligned faces around a
+# contact (coplanar facets leave slivers that a merge collapses): an odd
+# number of sides, turned by an angle unrelated to the parts' symmetries
+_SEAL_SIDES = 7
+_SEAL_TWIST = np.radians(11.3)
+_SEAL_TILT = (23.9, 41.7, 7.1)
+
+
+def _seal_rod(a: np.ndarray, b: np.ndarray, radius: float) -> m3.Manifold:
+    """Prism of ``radius`` around segment a-b (each (3,)), overshooting both ends by ``radius``."""
+    axis = (b - a) / np.linalg.norm(b - a)
+    length = float(np.linalg.norm(b - a)) + 2 * radius
+    c, s = np.cos(_SEAL_TWIST), np.sin(_SEAL_TWIST)
+    twist = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    rot = _frame_from_axis(axis) @ twist
+    start = a - radius * axis
+    prism = m3.Manifold.cylinder(length, float(radius), float(radius), _SEAL_SIDES, False)
+    return prism.transform(np.concatenate([rot, start[:, None]], axis=1))
+
+
+def _seal_parts(segments: np.ndarray, points: np.ndarray, radius: float) -> list[m3.Manifold]:
+    """Rods along ``segments`` (e, 2, 3) and balls at the ``points`` (p, 3) that no rod covers.
+
+    Coarse: they only have to fill the contact.  Balls are a little larger
+    than rods so their surfaces never coincide.
+    """
+    parts = [_seal_rod(a, b, radius) for a, b in segments]
+    ends = segments.reshape(-1, 3)
+    for p in points:
+        if len(ends) and np.min(np.linalg.norm(ends - p, axis=1)) < radius:
+            continue
+        ball = m3.Manifold.sphere(1.5 * radius, _SEAL_SIDES + 1).rotate(_SEAL_TILT)
+        parts.append(ball.translate(tuple(p)))
+    return parts
+
+
+def _seal_rounds(solid: m3.Manifold, radius: float, rounds: int) -> tuple[m3.Manifold, int, int]:
+    """Seal ``solid`` up to ``rounds`` times; returns it with the counts of contact edges and points left."""
+    segments, points = contact_defects(to_trimesh(solid))
+    for _ in range(rounds):
+        if len(segments) == 0 and len(points) == 0:
+            break
+        solid = union([solid, *_seal_parts(segments, points, radius)], single_body=False)
+        segments, points = contact_defects(to_trimesh(solid))
+    return solid, len(segments), len(points)
+
+
+def seal_contacts(solid: m3.Manifold, radius: float = SEAL_RADIUS, what: str = "solid",
+                  rounds: int = SEAL_ROUNDS) -> m3.Manifold:
+    """``solid`` with every edge or point contact (see :func:`contact_defects`) filled by a thin rod.
+
+    A seal can itself graze a nearby facet and make a new, smaller contact:
+    up to ``rounds`` passes; if contacts remain, it starts over from ``solid``
+    with a rod twice, then four times as thick, which reaches past such
+    facets.  A pure function of ``solid`` (defects come out in sorted order).
+    Raises :class:`CSGError` when contacts remain after all of that.
+    """
+    left = (0, 0)
+    for scale in SEAL_SCALES:
+        sealed, edges, points = _seal_rounds(solid, radius * scale, rounds)
+        if edges == 0 and points == 0:
+            return sealed
+        left = (edges, points)
+        if rounds == 0:
+            break
+    raise CSGError(f"{what}: {left[0]} contact edges and {left[1]} contact points remain "
+                   f"after sealing with rods up to {radius * SEAL_SCALES[-1]:.3g} thick")
+
+
+def merge_problems(mesh: trimesh.Trimesh, single_body: bool = True, cavities: bool = False) -> list[str]:
+    """Why ``mesh`` is not a valid solid once loaded with a position merge (empty list: it is).
+
+    Checks the merged mesh for edges without exactly two faces, watertightness,
+    consistent winding, positive (outward) volume and, with ``single_body``,
+    one face-connected shell.  With ``cavities`` too, inward-facing shells
+    (negative volume: closed voids, like a lamp shade upturned on a floor) are
+    allowed beside the one outward shell.
+    """
+    merged = merged_view(mesh)
+    problems = []
+    bad = len(_bad_edges(merged))
+    if bad:
+        problems.append(f"{bad} edges without exactly two faces")
+    if not merged.is_watertight:
+        problems.append("not watertight")
+    if not merged.is_winding_consistent:
+        problems.append("inconsistent winding")
+    elif not merged.volume > 0:
+        problems.append(f"volume {merged.volume:.3g} is not positive")
+    if single_body and not problems:
+        shells = merged.split(only_watertight=False)
+        outward = sum(shell.volume > 0 for shell in shells) if cavities else len(shells)
+        if outward != 1:
+            problems.append(f"{outward} bodies")
+    return problems
+
+
+def verified_mesh(solid: m3.Manifold, what: str = "solid", single_body: bool = True,
+                  cavities: bool = False) -> trimesh.Trimesh:
+    """:func:`to_trimesh` of ``solid``, raising :class:`CSGError` if :func:`merge_problems` finds any."""
+    mesh = to_trimesh(solid)
+    problems = merge_problems(mesh, single_body, cavities)
+    if problems:
+        raise CSGError(f"{what}: not a closed solid after a position merge ({'; '.join(problems)})")
+    return mesh
+
+
+def sealed_unit(solid: m3.Manifold, what: str = "solid") -> m3.Manifold:
+    """``solid`` in the unit frame with its contacts sealed (see :func:`seal_contacts`).
+
+    Sealing runs in the unit frame so :data:`SEAL_RADIUS` means the same for
+    every shape.  A rod may reach past the old bounding box, so a sealed solid
+    is normalised again, and that rescaling can round two vertices together
+    into a new contact: hence up to :data:`SEAL_ROUNDS` seal-and-normalise passes.
+    """
+    unit = normalise(solid)
+    for _ in range(SEAL_ROUNDS):
+        sealed = seal_contacts(unit, what=what)
+        if sealed is unit:  # nothing to seal: already in the unit frame
+            return unit
+        unit = normalise(sealed)
+    raise CSGError(f"{what}: renormalising the sealed solid keeps making new contacts")
+
+
+def finish(solid: m3.Manifold, what: str = "solid", single_body: bool = True) -> trimesh.Trimesh:
+    """The mesh a generated object is written as: unit frame, contacts sealed, verified.
+
+    Raises :class:`CSGError` (naming ``what``) for a shape that cannot be made
+    to load as a closed solid, rather than returning it.
+    """
+    return verified_mesh(sealed_unit(solid, what), what, single_body)

@@ -195,7 +195,8 @@ def _build_one(args: tuple[Job, DatasetConfig, str]) -> JobResult:
                 from data_gen.categories import GENERATORS
 
                 shape = GENERATORS[job.category](geometry_rng)
-                mesh = csg.to_trimesh(csg.normalise(shape.solid))
+                # unit frame, contacts between parts sealed, verified to load as a closed solid
+                mesh = csg.finish(shape.solid, what=f"{job.category}/{job.shape_id}")
                 meta = {**base_meta, "generator": f"procedural.{job.category}", "index": job.index,
                         "params": shape.params, "repairs": []}
         with atomic_dir(target) as tmp:

@@ -6,6 +6,13 @@ non-overlapping footprints, resting on the floor, and each of the four walls
 present with probability 0.5 (or forced on/off).  Occupancy is the union of all
 parts; surface samples down-weight the floor and walls (see
 :func:`surface_weights`).
+
+A room is one solid: objects sink into the floor and walls stand on it, so
+the union is a single outward shell.  It may also hold closed inner voids
+(inward-facing shells), where an object closes a pocket against the floor, as
+an upturned lamp shade does.  Objects are sealed as stand-alone ones are
+(:func:`data_gen.csg.sealed_unit`), the union's own contacts are sealed in the
+final frame, and the mesh is verified to load closed after a position merge.
 """
 
 from __future__ import annotations
@@ -59,7 +66,12 @@ def _place_objects(rng: np.random.Generator, count: int, max_tries: int = 200):
         shape = GENERATORS[category](rng)
         yaw = float(rng.uniform(0.0, 360.0))
         size = float(rng.uniform(lo, hi))
-        base = csg.rotate_y(csg.normalise(shape.solid).scale(size), yaw)
+        try:
+            # sealed in its own unit frame, exactly as a stand-alone object of its category
+            unit = csg.sealed_unit(shape.solid, what=f"room object {category}")
+        except csg.CSGError:
+            continue  # one whose contacts cannot be sealed is left out, like one that does not fit
+        base = csg.rotate_y(unit.scale(size), yaw)
         x0, y0, z0, x1, _, z1 = base.bounding_box()
         for _ in range(max_tries):
             # keep the object inside the floor with a margin for the walls
@@ -101,9 +113,14 @@ def generate_room(rng: np.random.Generator, walls: bool | None = None) -> Room:
     solid = solid.translate(tuple(-center)).scale(scale)
     objects = tuple(o.translate(tuple(-center)).scale(scale) for o in objects)
     structure = (np.asarray(boxes, dtype=np.float64) - center) * scale
+    # contacts the union made are sealed like an object's, in the final frame so
+    # that no later rounding can reopen them
+    solid = csg.seal_contacts(solid, what="room")
     params = {"n_objects": len(records), "n_requested": count, "walls": wall_flags,
               "objects": records, "structure_weight": STRUCTURE_WEIGHT}
-    return Room(csg.to_trimesh(solid), params, structure, objects)
+    # one connected solid: objects sink into the floor and walls stand on it; an
+    # object that closes a void against the floor (an upturned shade) leaves a cavity
+    return Room(csg.verified_mesh(solid, "room", single_body=True, cavities=True), params, structure, objects)
 
 
 def surface_weights(room: Room, tol: float = 1e-4) -> np.ndarray:

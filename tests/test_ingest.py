@@ -63,7 +63,7 @@ def test_unreadable_file(tmp_path):
 def test_mesh_without_area(tmp_path):
     path = tmp_path / "flat.obj"
     path.write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")
-    with pytest.raises(IngestError, match="flat.obj: .*(no surface area|no triangles)"):
+    with pytest.raises(IngestError, match="flat.obj: .*(no surface area|no triangles|no usable faces)"):
         ingest(path)
 
 

@@ -345,7 +345,9 @@ def _transport(rng, role: str) -> tuple[list[m3.Manifold], dict]:
             nac = _nacelle(le[0], ny, z_front, nac_len, nac_r)
             pylon_w = max(0.3 * nac_r, thin)
             pylon = csg.hull([
-                csg.box((pylon_w, 0.4 * nac_r, 0.6 * nac_len), (le[0], ny + 0.75 * nac_r, z_front - 0.55 * nac_len)),
+                # 0.58 (not 0.6) of the pod long: ending at 0.85 of its length, the pylon's
+                # rear face would lie in the plane of a nacelle ring and touch its edges
+                csg.box((pylon_w, 0.4 * nac_r, 0.58 * nac_len), (le[0], ny + 0.75 * nac_r, z_front - 0.55 * nac_len)),
                 csg.box((pylon_w, 0.4 * thick, 0.5 * chord), (le[0], le[1], le[2] - 0.3 * chord)),
             ])
             parts += _pair(nac) + _pair(pylon)

@@ -196,7 +196,9 @@ def _roof_rack(z0: float, z1: float, roof_y: float, half_w: float, thin: float, 
         x = s * 0.85 * half_w
         parts.append(csg.box((1.5 * thin, rail_h, z1 - z0), (x, y_rail, (z0 + z1) / 2)))
         for z in (z0 + 0.01, z1 - 0.01):
-            parts.append(csg.box((1.5 * thin, 0.03, 0.02), (x, roof_y + 0.004, z)))
+            # feet narrower than the rail: sharing its side planes, the rail's lower
+            # edges would run along the feet's faces and touch them
+            parts.append(csg.box((1.3 * thin, 0.03, 0.02), (x, roof_y + 0.004, z)))
     for z in np.linspace(z0 + 0.04, z1 - 0.04, bars):
         parts.append(csg.box((1.7 * half_w, thin, 0.018), (0.0, y_rail + 0.5 * rail_h, float(z))))
     return parts

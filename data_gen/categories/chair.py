@@ -229,7 +229,9 @@ def _office_back(rng, w, d, h, t, params):
     # horizontal arm of the spine: under the seat (biting into its underside) back past the
     # spine, long enough to catch the spine's foot whatever the recline
     z0, z1 = spine_z - 0.04, -d / 2 + 0.15
-    parts.append(csg.box((0.07, 0.03, z1 - z0), (0.0, h - t - 0.005, (z0 + z1) / 2)))
+    # a little wider than the spine: with the same width their side faces are coplanar
+    # and the spine's tilted edges lie in the arm's faces, touching them
+    parts.append(csg.box((0.076, 0.03, z1 - z0), (0.0, h - t - 0.005, (z0 + z1) / 2)))
     params.update(back="office", back_height=round(bh, 3), tilt=round(tilt, 1))
     return parts
 

@@ -255,7 +255,10 @@ def _desk(rng: np.random.Generator) -> tuple[list, dict]:
     thin = 0.0058 * span
     arm_r = thin * arm_k
     # riser post
-    parts.append(csg.rod((0, top_b * 0.5, z0), (0, top_b + riser, z0), arm_r * 1.6, segments=14))
+    # a gooseneck starts flush on the post's top face; the post runs on past it
+    # so the neck's end rim is not left touching that face along an edge
+    post_top = top_b + riser + (arm_r if arm == "gooseneck" else 0.0)
+    parts.append(csg.rod((0, top_b * 0.5, z0), (0, post_top, z0), arm_r * 1.6, segments=14))
     if arm == "gooseneck":
         path = goose(riser)
         parts += [csg.tube(path, arm_r * 1.3, 12)]
@@ -276,9 +279,12 @@ def _desk(rng: np.random.Generator) -> tuple[list, dict]:
     shade = _shade(curve, thin * WALL)
     crown = end + d * (arm_r * 2.0)
     parts.append(_place(shade.translate((0.0, -sh, 0.0)), (0, -1, 0), d, crown))
-    parts.append(csg.rod(end, crown + d * thin * 2, arm_r * 1.6, segments=12))
+    # the socket starts a little inside the arm's end, not flush with its end cap
+    parts.append(csg.rod(end - d * (arm_r * 0.5), crown + d * thin * 2, arm_r * 1.6, segments=12))
     parts.append(csg.sphere(crown + d * sh * 0.45, sr * 0.3, 14))  # bulb
-    parts.append(csg.rod(crown, crown + d * sh * 0.4, sr * 0.15, segments=12))
+    # the bulb's stem starts inside the shade's top wall: a cap flush with the
+    # wall's outer face would be nearly coplanar with it, and the union leaves slivers
+    parts.append(csg.rod(crown + d * (thin * WALL * 0.5), crown + d * sh * 0.4, sr * 0.15, segments=12))
     cord = bool(rng.random() < 0.4)
     if cord:
         parts += _floor_cord(rng, (0.0, z0 - rb * 0.3), parts, rng.uniform(0.2, 0.35))
@@ -382,7 +388,9 @@ def _floor(rng: np.random.Generator) -> tuple[list, dict]:
         p0 = np.array([0.0, pole_h, 0.0])
         end = np.array([0.0, top - rng.uniform(0.05, 0.25), reach])
         path = _bezier([p0, (0.0, top * 0.98, 0.0), (0.0, top * 1.08, reach * 0.55), end], 16)
-        parts.append(csg.rod((0, pole_bottom, 0), p0, pole_r * 1.15, segments=14))
+        # the pole runs a little past the arc's start: flush, the arc's end cap would lie
+        # in the pole's top face and its rim touch it along an edge
+        parts.append(csg.rod((0, pole_bottom, 0), p0 + (0.0, pole_r, 0.0), pole_r * 1.15, segments=14))
         parts += [csg.tube(path, pole_r, 12)]
         sr = rng.uniform(0.16, 0.24)
         sh = sr * rng.uniform(0.55, 0.9)
@@ -456,7 +464,11 @@ def _table(rng: np.random.Generator) -> tuple[list, dict]:
             arc = [(w * np.sin(a), hub - w + w * np.cos(a), 0.0) for a in np.linspace(-np.pi / 2, np.pi / 2, 7)]
             pts = [(-w, socket_y + 0.02, 0.0)] + arc + [(w, socket_y + 0.02, 0.0)]
             parts += [csg.tube(pts, wire, 10)]
-            parts.append(csg.rod((-w, socket_y + 0.02, 0), (w, socket_y + 0.02, 0), wire, segments=10))
+            # the saddle bar is thicker than the harp wire and runs past it: equal
+            # perpendicular cylinders meet tangentially, and a bar ending on the wire's
+            # axis cuts it along its facet edges; either way the union keeps a touching seam
+            bar = w + 2.0 * wire
+            parts.append(csg.rod((-bar, socket_y + 0.02, 0), (bar, socket_y + 0.02, 0), wire * 1.25, segments=10))
             fin = hub + 2.5 * thin + 0.012  # finial screwed on above the shade's crown
             parts.append(csg.rod((0.0, hub - wire, 0.0), (0.0, fin, 0.0), wire * 1.3, segments=10))
             parts.append(csg.sphere((0.0, fin, 0.0), thin * 2.3, 14))

@@ -104,7 +104,9 @@ def _port(radius: float, length: float, flare: bool) -> object:
 
 def _horn(w: float, h: float, depth: float) -> object:
     """Cutter for a rectangular horn tapering into the baffle to a small throat."""
-    cutter = csg.hull([csg.box((w, h, 2e-3), (0.0, 0.0, 1e-3)),
+    # the mouth starts 1 mm behind the baffle: starting on it, the crease where the
+    # taper meets the mouth would lie in the baffle's face and touch it along an edge
+    cutter = csg.hull([csg.box((w, h, 3e-3), (0.0, 0.0, 0.5e-3)),
                        csg.box((w * 0.2, h * 0.25, 1e-3), (0.0, 0.0, -depth))])
     throat = csg.rod((0, 0, -depth * 1.4), (0, 0, -depth * 0.9), min(w, h) * 0.12, segments=14)
     return csg.union([cutter, throat])

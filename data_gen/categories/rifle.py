@@ -263,7 +263,9 @@ def _shotgun(rng):
     stock = [(z, y) for z, y in stock if z <= 0.36] + [(0.36, -0.05)]
     parts = [
         _side(stock, 0.042),
-        csg.box((0.034, 0.06, 0.18), (0.0, -0.012, 0.44)),  # receiver
+        # receiver; its back face (z = 0.345) is behind the stock's last top crease
+        # (z = 0.35) so the crease runs inside it: a face through the crease touches the stock along an edge
+        csg.box((0.034, 0.06, 0.18), (0.0, -0.012, 0.435)),
         _rod_z(0.52, muzzle_z, rb, segments=16),
         _rod_z(0.52, tube_end, rt, -(rb + rt) * 0.85, segments=14),  # magazine tube below, fused
         _rod_z(tube_end - 0.01, tube_end + 0.005, rt * 1.1, -(rb + rt) * 0.85, segments=14),  # tube cap

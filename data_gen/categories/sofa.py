@@ -147,7 +147,10 @@ def generate(rng: np.random.Generator) -> Shape:
     parts = []
     frames = [(xl, xr, z_back, z_front)]  # frame rectangles (x0, x1, z0, z1), for base and legs
     parts.append(csg.box_between(xl, xr, y_floor, seat_y, z_back, z_front))
-    parts.append(_back(xl, xr, y_floor, back_top, z_back, z_seat0, "square" if back_style == "cushions" else back_style[6:]))
+    # the back frame stands in the seat frame rather than on the floor line: with a shared
+    # bottom face, manifold3d could leave a leg through both as a separate body
+    parts.append(_back(xl, xr, y_floor + EPS, back_top, z_back, z_seat0,
+                       "square" if back_style == "cushions" else back_style[6:]))
     seat_cushions = _cushions(ux0, ux1, z_seat0 - EPS, z_front + 0.015, seat_y - EPS, seat_top, n_seat, True, gap, rr)
 
     def add_arm(x_outer, z0, z1):
@@ -195,7 +198,9 @@ def generate(rng: np.random.Generator) -> Shape:
         parts.append(_back(bx0, bx1, y_floor, back_top, z_back, zc - (aw if aw else 0.0) + EPS, side_style, along_x=False))
         # return cushions: the seat strip in front of the main seats, between the side back and the inner edge
         cx0, cx1 = sorted((xo - side * bt, xo - side * D))
-        z_end = zc - aw if aw else zc + 0.015
+        # with a front arm the cushions run into it: ending flush on its face, their
+        # rounded ends would touch it along edges instead of fusing
+        z_end = zc - aw + EPS if aw else zc + 0.015
         m = 1 if z_end - z_front < 0.9 else 2
         # inset in x so their rounded sides do not coincide with the corner seat cushion's
         parts += _cushions(cx0 + COINCIDE, cx1 - COINCIDE, z_front - 0.02 + gap, z_end, seat_y - EPS, seat_top, m, False, gap, rr)

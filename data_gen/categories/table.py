@@ -170,7 +170,9 @@ def _trestle(rng, L, W, t, h, params):
         else:
             parts.append(csg.box_between(x - pw / 2, x + pw / 2, 0.0, under, -pw / 1.3, pw / 1.3))
         parts.append(csg.box_between(x - pw / 2 - 0.01, x + pw / 2 + 0.01, 0.0, 0.06, -fz, fz))
-        parts.append(csg.box_between(x - pw / 2, x + pw / 2, under - 0.05, under, -fz + 0.03, fz - 0.03))
+        # the cleat is a little wider than the post: flush, the post's corner edges
+        # would run along the cleat's side faces and the union keep them touching
+        parts.append(csg.box_between(x - pw / 2 - 0.005, x + pw / 2 + 0.005, under - 0.05, under, -fz + 0.03, fz - 0.03))
     ys = float(rng.uniform(0.2, 0.45)) * h
     for z in ((-W * 0.25, W * 0.25) if double else (0.0,)):  # one stretcher through each post line
         parts.append(csg.box_between(-xe, xe, ys - 0.04, ys + 0.04, z - 0.02, z + 0.02))

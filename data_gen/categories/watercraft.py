@@ -440,7 +440,10 @@ def _open_boat(rng, kind: str):
     for t in ts:
         w = 2 * hull.half_beam(t) - 0.4 * wall
         y = hull.deck(t) - (0.015 if kind == "canoe" else 0.03)
-        parts.append(csg.box((w, max(thin, 0.012), 0.03 if kind == "canoe" else 0.06), (0.0, y, hull.z(t))))
+        # a rowboat bench is 5.8 cm deep, not 6: at 6 the middle bench's front face
+        # (t = 0.48) lies in the plane of one of the cutter's loft rings, and the
+        # ring's edges touch the face instead of crossing it
+        parts.append(csg.box((w, max(thin, 0.012), 0.03 if kind == "canoe" else 0.058), (0.0, y, hull.z(t))))
     params = {"type": kind, "beam": round(hull.beam, 3), "thwarts": len(ts), "wall": round(wall, 4)}
     return parts, params
 
