@@ -27,9 +27,10 @@ from benchmarks.browser import error_hook_script
 from benchmarks.experiments import FEATURE_DIMS, NOISE_LEVELS, SEEN, UNSEEN
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
-from benchmarks.summary import Stat, class_mean, common_cases, group, per_category, ranks, stat
+from benchmarks.summary import Stat, common_cases, group, per_category, ranks, stat, summarise
 from benchmarks.viewer import viewer_figure, viewer_script
 from data_gen.files import write_text_atomic
+from nkf.interface import one_line
 
 E = html.escape
 NAMES = {"spsr": "SPSR", "onet": "OccNet", "conv_onet": "Conv-OccNet", "conv_onet_pm": "Conv-OccNet*",
@@ -116,7 +117,7 @@ def category_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], 
     body = []
     for c in [*cats, "mean"]:
         cells = []
-        values = {lab: (float(np.mean(list(per[lab].values()))) if c == "mean" and per[lab] else per[lab].get(c))
+        values = {lab: (summarise(cases[lab], metric).class_mean if c == "mean" and per[lab] else per[lab].get(c))
                   for lab in labels}
         r = ranks({k: v for k, v in values.items() if v is not None}, metric)
         for lab in labels:
@@ -131,9 +132,7 @@ def category_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], 
 
 def _mean(rows: Sequence[ResultRow], metric: str) -> float:
     """The class mean alone (no bootstrap: the claims need only the point value)."""
-    if not rows:
-        return float("nan")
-    return class_mean(np.array([r.metrics[metric] for r in rows], dtype=float), np.array([r.category for r in rows]))
+    return summarise(rows, metric).class_mean
 
 
 def _load_mesh(path: str) -> trimesh.Trimesh | None:
@@ -547,6 +546,23 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
             f"<h3>Not run</h3><ul>{missing}</ul><p>{E(PROCEDURAL)}</p><p>Paper: {E(paper.PAPER)}</p></footer>")
 
 
+def read_plan(path: Path) -> dict[str, Any]:
+    """The plan.json ``reproduce`` wrote ({} when there is none); ValueError naming the file if it is not one."""
+    if not path.is_file():
+        return {}
+    try:
+        plan = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({one_line(exc)}); delete it or rerun `nkf-bench reproduce`") from None
+    shapes = {"preset": dict, "jobs": dict, "needed": dict}
+    wrong = [k for k, kind in shapes.items() if not isinstance(plan, dict) or not isinstance(plan.get(k, {}), kind)]
+    jobs = plan.get("jobs", {}) if isinstance(plan, dict) and isinstance(plan.get("jobs", {}), dict) else {}
+    wrong += [f"jobs.{k}" for k, v in jobs.items() if not isinstance(v, dict)]
+    if wrong:
+        raise ValueError(f"{path}: not a plan written by `nkf-bench reproduce` (bad {', '.join(wrong)})")
+    return plan
+
+
 def build_report(results: Path, out: Path) -> Path:
     """Write ``out/index.html`` from ``results`` (a folder with results.sqlite, or the .sqlite file)."""
     results = Path(results)
@@ -557,8 +573,7 @@ def build_report(results: Path, out: Path) -> Path:
         rows = store.rows()
     if not rows:
         raise ValueError(f"{db}: holds no result rows")
-    plan_path = db.parent / "plan.json"
-    plan = json.loads(plan_path.read_text()) if plan_path.is_file() else {}
+    plan = read_plan(db.parent / "plan.json")
     groups = group(rows)
     page = Page([], [], [])
     compute_path = db.parent / "compute.jsonl"

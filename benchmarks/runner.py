@@ -20,7 +20,7 @@ from benchmarks.metrics import EMPTY, GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.reconstruct import write_mesh_atomic
 from benchmarks.store import ResultRow, ResultStore
-from data_gen.dataset import ROOM_CATEGORY
+from data_gen.dataset import listed_shapes
 from data_gen.files import remove_stale_temporaries
 from data_gen.inputs import InputSpec, shape_input
 from data_gen.shapefiles import is_complete, load_shape
@@ -59,19 +59,16 @@ def list_cases(dataset: Path, split: str, categories: Iterable[str] | None = Non
     if not (dataset / "manifest.json").is_file():
         raise FileNotFoundError(f"{dataset}: not a dataset folder (no manifest.json); build one with "
                                 "`nkf-bench datagen`")
-    wanted = sorted(categories) if categories else sorted(
-        p.name for p in dataset.iterdir() if (p / f"{split}.lst").is_file() and p.name != ROOM_CATEGORY)
     cases = []
-    for category in wanted:
-        listing = dataset / category / f"{split}.lst"
-        if not listing.is_file():
-            raise FileNotFoundError(f"{listing}: no {split} split for category {category!r}")
-        names = listing.read_text().split()[:per_category]
-        for name in names:
-            meta = dataset / category / name / "meta.json"
-            if not is_complete(meta.parent):
-                raise FileNotFoundError(f"{meta.parent}: listed in {listing.name} but incomplete")
-            cases.append(Case(dataset, category, name, hashlib.sha256(meta.read_bytes()).hexdigest()[:16]))
+    counts: dict[str, int] = {}
+    for category, name in listed_shapes(dataset, split, categories and list(categories)):
+        counts[category] = counts.get(category, 0) + 1
+        if per_category is not None and counts[category] > per_category:
+            continue
+        meta = dataset / category / name / "meta.json"
+        if not is_complete(meta.parent):
+            raise FileNotFoundError(f"{meta.parent}: listed in {split}.lst but incomplete")
+        cases.append(Case(dataset, category, name, hashlib.sha256(meta.read_bytes()).hexdigest()[:16]))
     return cases
 
 

@@ -20,7 +20,7 @@ import multiprocessing as mp
 import os
 import time
 import zlib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -304,3 +304,22 @@ def build_dataset(out: Path, config: DatasetConfig, workers: int = 2,
 def with_overrides(base: DatasetConfig, **changes: Any) -> DatasetConfig:
     """``base`` with the non-None entries of ``changes`` replaced."""
     return replace(base, **{k: v for k, v in changes.items() if v is not None})
+
+
+def listed_shapes(dataset: Path, split: str, categories: Sequence[str] | None = None) -> list[tuple[str, str]]:
+    """(category, shape id) of every shape in ``<category>/<split>.lst``, in a stable order.
+
+    Without ``categories``: every object category; synthetic rooms are scenes
+    and are listed only when 'room' is named.  Raises FileNotFoundError for a
+    named category without that split.
+    """
+    dataset = Path(dataset)
+    wanted = sorted(categories) if categories else sorted(
+        p.name for p in dataset.iterdir() if (p / f"{split}.lst").is_file() and p.name != ROOM_CATEGORY)
+    shapes = []
+    for category in wanted:
+        listing = dataset / category / f"{split}.lst"
+        if not listing.is_file():
+            raise FileNotFoundError(f"{listing}: no {split} split for category {category!r}")
+        shapes += [(category, name) for name in listing.read_text().split()]
+    return shapes

@@ -30,10 +30,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from data_gen import occupancy
 from data_gen.files import atomic_path, dumps_json, remove_stale_temporaries, write_text_atomic
+from data_gen.dataset import listed_shapes
 from data_gen.inputs import InputSpec, make_input, shape_input
 from data_gen.shapefiles import ShapeData, load_shape
-
+from nkf.device import resolve_device
 
 TIMING = "timing.json"  # wall-clock seconds of a finished run, beside its model.pt
 RESUMABLE_FIELDS = ("steps", "val_every", "checkpoint_every", "threads", "device", "lr_drop_at")
@@ -87,25 +89,11 @@ class TrainConfig:
             raise ValueError(f"uniform_fraction {self.uniform_fraction} is not in [0, 1]")
 
 
-def _device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
-
-
 def shape_names(dataset: Path, split: str, categories: tuple[str, ...]) -> list[str]:
     """'category/shape_id' of every listed shape of ``split`` (object categories unless named)."""
-    dataset = Path(dataset)
-    wanted = categories or tuple(sorted(p.name for p in dataset.iterdir()
-                                        if (p / f"{split}.lst").is_file() and p.name != "room"))
-    names = []
-    for category in wanted:
-        listing = dataset / category / f"{split}.lst"
-        if not listing.is_file():
-            raise FileNotFoundError(f"{listing}: no {split} split for category {category!r}")
-        names += [f"{category}/{n}" for n in listing.read_text().split()]
+    names = [f"{category}/{name}" for category, name in listed_shapes(dataset, split, categories)]
     if not names:
-        raise FileNotFoundError(f"{dataset}: no {split} shapes in categories {', '.join(wanted)}")
+        raise FileNotFoundError(f"{dataset}: no {split} shapes in categories {', '.join(categories) or 'any'}")
     return names
 
 
@@ -173,9 +161,7 @@ def validation_iou(model: nn.Module, cache: ShapeCache, names: list[str], config
                             torch.as_tensor(cloud.normals, dtype=torch.float32, device=device))
         queries = torch.as_tensor(shape.uniform_points[:n_queries], device=device)
         inside = (field(queries) < 0).cpu().numpy()
-        gt = shape.uniform_occupancy[:n_queries]
-        union = np.logical_or(inside, gt).sum()
-        ious.append(np.logical_and(inside, gt).sum() / union if union else 0.0)
+        ious.append(occupancy.iou(inside, shape.uniform_occupancy[:n_queries]))
     model.train()
     return float(np.mean(ious))
 
@@ -236,7 +222,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     ``out/history.csv``, ``out/curves.png``.  The returned meta also holds ``train_seconds``.
     """
     torch.set_num_threads(config.threads)
-    device = _device(config.device)
+    device = resolve_device(config.device)
     if config.init:
         init = torch.load(config.init, weights_only=True, map_location="cpu")
         if init.get("meta", {}).get("model") != model_name:
