@@ -20,7 +20,9 @@ import multiprocessing as mp
 import os
 import time
 import zlib
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -259,6 +261,38 @@ def write_index(out: Path, config: DatasetConfig, summary: BuildSummary) -> dict
     return manifest
 
 
+def _run_jobs(args: list[tuple[Job, DatasetConfig, str]], workers: int) -> Iterator[JobResult]:
+    """:func:`_build_one` of every job, in worker processes, in completion order.
+
+    A worker that dies (a native library's segmentation fault) would hang a
+    ``multiprocessing.Pool``; the executor notices instead.  The jobs it left
+    unfinished are then run one process each, so only the job that crashes
+    fails, with a one-line reason, and the build goes on.
+    """
+    # libigl and numpy threads would oversubscribe the cores: one thread per worker
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    unfinished = []
+    with ProcessPoolExecutor(max(1, min(workers, len(args))), mp_context=mp.get_context("fork")) as pool:
+        futures = {pool.submit(_build_one, a): i for i, a in enumerate(args)}
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except BrokenProcessPool:
+                unfinished.append(futures[future])
+    for job_args in (args[i] for i in sorted(unfinished)):
+        with ProcessPoolExecutor(1, mp_context=mp.get_context("fork")) as alone:
+            try:
+                yield alone.submit(_build_one, job_args).result()
+            except BrokenProcessPool:
+                job = job_args[0]
+                yield JobResult(job, "failed", f"{job.category}/{job.shape_id}: the worker process crashed "
+                                               f"(a native library died on this shape{_source(job)})")
+
+
+def _source(job: Job) -> str:
+    return f", file {job.source}" if job.source else ""
+
+
 def build_dataset(out: Path, config: DatasetConfig, workers: int = 2,
                   progress: Callable[[Iterable, int], Iterable] | None = None) -> BuildSummary:
     """Build (or finish building) ``config`` into ``out``; returns what happened.
@@ -274,28 +308,16 @@ def build_dataset(out: Path, config: DatasetConfig, workers: int = 2,
     summary = BuildSummary(out)
     start = time.perf_counter()
     args = [(job, config, str(out)) for job in jobs]
-    if workers > 1 and len(jobs) > 1:
-        # libigl and numpy threads would oversubscribe the cores: one thread per worker
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
-        pool = mp.get_context("fork").Pool(workers)
-        results: Iterable[JobResult] = pool.imap_unordered(_build_one, args, chunksize=1)
-    else:
-        pool = None
-        results = map(_build_one, args)
-    try:
-        for result in (progress(results, len(jobs)) if progress else results):
-            if result.status == "built":
-                summary.built += 1
-            elif result.status == "exists":
-                summary.existing += 1
-            elif result.status == "skipped":
-                summary.skipped.append(result.message)
-            else:
-                summary.failures.append(result.message)
-    finally:
-        if pool is not None:
-            pool.terminate()
-            pool.join()
+    results = _run_jobs(args, workers)
+    for result in (progress(results, len(jobs)) if progress else results):
+        if result.status == "built":
+            summary.built += 1
+        elif result.status == "exists":
+            summary.existing += 1
+        elif result.status == "skipped":
+            summary.skipped.append(result.message)
+        else:
+            summary.failures.append(result.message)
     summary.seconds = time.perf_counter() - start
     write_index(out, config, summary)
     return summary

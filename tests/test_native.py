@@ -167,3 +167,23 @@ def test_a_field_with_nan_fails_loudly_instead_of_meshing_empty():
     values[0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="NaN or infinite at 1 of 729"):
         mesh_from_grid(values, 8)
+
+
+def test_a_shape_that_kills_its_worker_fails_alone_and_the_build_goes_on(tmp_path, monkeypatch):
+    from data_gen.categories import GENERATORS
+    from data_gen.dataset import DatasetConfig, SplitCounts, build_dataset
+    from data_gen.shapefiles import SampleConfig
+
+    def crashing_chair(rng):
+        _segfault()
+
+    monkeypatch.setitem(GENERATORS, "chair", crashing_chair)
+    config = DatasetConfig(categories=("chair", "table"), objects=SplitCounts(1, 0, 1), rooms=SplitCounts(),
+                           samples=SampleConfig(n_surface=500, n_uniform=500, n_near=500))
+    summary = build_dataset(tmp_path / "d", config, workers=2)
+    assert summary.built == 2  # both tables
+    assert len(summary.failures) == 2 and all("worker process crashed" in f for f in summary.failures)
+    assert all("chair/" in f for f in summary.failures)
+    chairs = tmp_path / "d" / "chair"
+    assert not chairs.exists() or not any(p.name.startswith(".") for p in chairs.iterdir())
+    assert sorted(p.name for p in (tmp_path / "d" / "table").iterdir() if p.is_dir()) == ["test_00000", "train_00000"]
