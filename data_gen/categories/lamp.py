@@ -379,7 +379,8 @@ def _floor(rng: np.random.Generator) -> tuple[list, dict]:
             d /= np.linalg.norm(d)
             small = _shade(_shade_curve("cone", 0.055, 0.09, rng, closed=True), thin * WALL)
             parts.append(_place(small.translate((0.0, -0.09, 0.0)), (0, -1, 0), d, path[-1] + d * thin))
-            parts.append(csg.rod(path[-1], path[-1] + d * thin * 3, thin * 1.8, segments=12))
+            # the socket starts inside the arm's end, not flush with its end cap
+            parts.append(csg.rod(path[-1] - d * (thin * 0.6), path[-1] + d * thin * 3, thin * 1.8, segments=12))
         params.update(shade="bowl", reading_arm=reading)
     else:  # arc
         pole_h = height * rng.uniform(0.55, 0.75)

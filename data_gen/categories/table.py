@@ -183,7 +183,9 @@ def _trestle(rng, L, W, t, h, params):
 def _slab_ends(rng, L, W, t, h, params):
     """Two slab ends (waterfall style), optionally joined by a low shelf."""
     pt = float(rng.uniform(0.03, 0.06))
-    xe = L / 2 - (float(rng.uniform(0.0, 0.1)) if rng.random() < 0.6 else 0.0) - pt / 2
+    # a "flush" waterfall end still stops 3 mm short of the top's end: with coplanar
+    # end faces the slab's corner edges lie in the top's face and touch it
+    xe = L / 2 - (float(rng.uniform(0.0, 0.1)) if rng.random() < 0.6 else 0.003) - pt / 2
     under = h - t + EPS
     parts = [csg.box_between(sx * xe - pt / 2, sx * xe + pt / 2, 0.0, under, -W / 2 + 0.02, W / 2 - 0.02) for sx in (-1, 1)]
     shelf = bool(rng.random() < 0.4)
