@@ -5,8 +5,9 @@
 1. runs the reproduction once, uninterrupted, in ``WORKDIR/ref`` and times its phases (data building,
    training, evaluation, report writing) from the lines it prints and the models it writes;
 2. runs the same command in ``WORKDIR/kill``, kills its whole process group with SIGKILL at a random
-   moment inside a phase drawn so that the kills cover all four, reruns it, and so on ``--kills`` times,
-   then lets the last rerun finish;
+   moment inside a phase drawn so that the kills cover all four (the moment is placed by work done:
+   after the n-th shape, inside the n-th model's training, after the n-th row, a share into the
+   report), reruns it, and so on ``--kills`` times, then lets the last rerun finish;
 3. compares the two results stores (row keys, status and metrics, exactly), the datasets (file
    bytes) and the trained ``model.pt`` files (bytes), and scans both folders for leftovers:
    temporaries, checkpoints ``torch.load`` cannot read, meshes ``trimesh`` cannot read, a report that
@@ -22,6 +23,7 @@ stores match and nothing is left over, 1 otherwise.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import hashlib
 import json
 import math
@@ -87,15 +89,16 @@ class PhaseWatch:
 
     def __init__(self, out: Path, layout: Layout) -> None:
         self.out, self.layout = out, layout
-        self.mode, self.folder, self.data_seen = "data", "", 0
+        self.mode, self.folder, self.data_seen, self.since = "data", "", 0, 0.0
 
-    def feed(self, line: str) -> None:
+    def feed(self, line: str, now: float = 0.0) -> None:
+        """Take one printed line, seen at ``now`` seconds into the call."""
         if line.startswith("data "):
             self.data_seen += 1
             if self.data_seen >= self.layout.data_lines:
                 self.mode = "evaluate"
         elif line.startswith("train "):
-            self.mode, self.folder = "train", line.split()[1]
+            self.mode, self.folder, self.since = "train", line.split()[1], now
         elif (found := SETTING_LINE.match(line)) is not None:
             self.mode = "report" if found.group(1) == self.layout.last_setting else "evaluate"
         elif line.startswith("report: "):
@@ -109,18 +112,42 @@ class PhaseWatch:
 
 @dataclass(frozen=True)
 class Kill:
-    """A planned SIGKILL: in ``phase``, once ``position`` seconds of it have run.
+    """A planned SIGKILL, placed by work done rather than by seconds (calls run at the speed the
+    machine allows; work does not change):
 
-    For data building, training and evaluation the seconds add up over the calls (each call goes on
-    with the work the last one left).  The report is rewritten whole by every call, so for it
-    ``position`` is a fraction of the report's duration in one call.  ``fallback``: the fraction of
-    the report at which to kill instead when the call reaches its report with no training or
-    evaluation left.
+    data: once ``unit`` shapes are built, ``delay`` x (one shape's reference seconds) later;
+    train: in the training of the ``unit``-th model (reference order), ``delay`` x its reference
+    duration after it started in this call; evaluate: once ``unit`` rows are stored, ``delay`` x
+    (one row's reference seconds) later; report: ``delay`` x (the report's seconds) into it.
+    ``fallback``: the fraction of the report at which to kill instead when the call reaches its
+    report with nothing of the target phase left.  ``at``: its time in the reference call (the order).
     """
 
     phase: str
-    position: float
+    unit: int
+    delay: float
     fallback: float
+    at: float
+
+
+@dataclass(frozen=True)
+class Reference:
+    """What the uninterrupted call tells the planner: shapes, rows, models and their seconds."""
+
+    shapes: int
+    rows: int
+    jobs: tuple[str, ...]  # training folders, in the order trained
+    job_seconds: tuple[float, ...]
+    job_starts: tuple[float, ...]
+    shape_s: float
+    row_s: float
+    report_s: float
+    samples: tuple[tuple[float, int, int], ...]  # (seconds, shapes built, rows stored)
+    report_start: float
+
+    def time_of(self, index: int, value: int) -> float:
+        """When the count ``samples[.][index]`` first reached ``value``."""
+        return next((row[0] for row in self.samples if row[index] >= value), self.samples[-1][0])
 
 
 @dataclass
@@ -135,6 +162,8 @@ class Run:
     seconds: float = 0.0
     in_phase: dict[str, float] = field(default_factory=lambda: dict.fromkeys((*PHASES, "exit"), 0.0))
     segments: list[tuple[str, float, float]] = field(default_factory=list)  # (phase, start s, end s)
+    samples: list[tuple[float, int, int]] = field(default_factory=list)  # (s, shapes built, rows stored)
+    trainings: list[tuple[str, float, float]] = field(default_factory=list)  # (folder, start s, end s)
     lines: list[str] = field(default_factory=list)
     temporaries_after: int = 0
     rows_after: int = 0
@@ -164,22 +193,53 @@ def _reader(stream, lines: queue.Queue) -> None:
     lines.put(None)
 
 
-def _due(kill: Kill, phase: str, run: Run, spent: dict[str, float]) -> bool:
-    """Whether ``kill`` fires now, in ``phase`` (``spent["report"]``: how long one call's report takes)."""
-    if phase == "report" and kill.phase in ("train", "evaluate"):
-        # nothing of the target phase can come any more
-        return run.in_phase["report"] >= kill.fallback * spent["report"]
-    if phase != kill.phase:
-        return False
-    if phase == "report":
-        return run.in_phase["report"] >= kill.position * spent["report"]
-    return spent[phase] + run.in_phase[phase] >= kill.position
+def count_shapes(data: Path) -> int:
+    """Finished shapes under a data folder (each is renamed into place whole)."""
+    return sum(1 for meta in data.glob("*/*/*/meta.json") if not meta.parent.name.startswith("."))
 
 
-def execute(config: BatteryConfig, folder: Path, layout: Layout, run: Run, kill: Kill | None,
-            spent: dict[str, float], log_path: Path) -> Run:
-    """Run the command in ``folder``; with ``kill``, SIGKILL its process group when it is due
-    (``spent``: seconds earlier calls spent in each phase)."""
+def count_rows(db: Path) -> int:
+    if not db.is_file():
+        return 0
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1)) as con:
+            return con.execute("SELECT count(*) FROM results").fetchone()[0]
+    except sqlite3.Error:
+        return 0
+
+
+@dataclass
+class Trigger:
+    """Decides, poll by poll, whether a call's kill is due."""
+
+    kill: Kill
+    ref: Reference
+    report_s: float  # the shortest whole report seen so far (a call with nothing new to do is quicker)
+    armed: float | None = None  # seconds into the call when the kill's work position was reached
+
+    def due(self, phase: str, now: float, shapes: int, rows: int, watch: PhaseWatch, run: Run) -> bool:
+        k, ref = self.kill, self.ref
+        if phase == "report":
+            share = k.delay if k.phase == "report" else k.fallback  # nothing else of the target can come
+            return run.in_phase["report"] >= share * self.report_s
+        if phase != k.phase:
+            return False
+        if phase == "train":
+            job = ref.jobs[k.unit] if k.unit < len(ref.jobs) else ""
+            if watch.folder != job and (watch.out / "models" / job / "model.pt").is_file():
+                job = watch.folder  # the planned model is done already: any later training will do
+            seconds = ref.job_seconds[ref.jobs.index(job)] if job in ref.jobs else 1.0
+            return watch.folder == job and now - watch.since >= k.delay * seconds
+        reached = shapes >= k.unit if phase == "data" else rows >= k.unit
+        if reached and self.armed is None:
+            self.armed = now
+        step = ref.shape_s if phase == "data" else ref.row_s
+        return self.armed is not None and now - self.armed >= k.delay * step
+
+
+def execute(config: BatteryConfig, folder: Path, layout: Layout, run: Run, trigger: Trigger | None,
+            log_path: Path) -> Run:
+    """Run the command in ``folder``; with ``trigger``, SIGKILL its process group when it is due."""
     folder.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1"), "PYTHONUNBUFFERED": "1",
            "PYTHONPATH": str(config.workdir / "code")}
@@ -199,23 +259,31 @@ def execute(config: BatteryConfig, folder: Path, layout: Layout, run: Run, kill:
                 done = True
                 break
             run.lines.append(line)
-            watch.feed(line)
+            watch.feed(line, time.perf_counter() - start)
         now = time.perf_counter()
         phase = watch.phase()
+        if watch.folder and (not run.trainings or run.trainings[-1][0] != watch.folder):
+            run.trainings.append((watch.folder, watch.since, watch.since))
+        if phase == "train":
+            run.trainings[-1] = (watch.folder, watch.since, now - start)
+        if not run.samples or now - start - run.samples[-1][0] >= 0.2:  # the counts cost a glob and a query
+            run.samples.append((now - start, count_shapes(folder / "data"), count_rows(folder / "out/results.sqlite")))
         run.in_phase[phase] += now - last
         if run.segments and run.segments[-1][0] == phase:
             run.segments[-1] = (phase, run.segments[-1][1], now - start)
         else:
             run.segments.append((phase, last - start, now - start))
         last = now
-        if kill is not None and _due(kill, phase, run, spent):
+        if trigger is not None and trigger.due(phase, now - start, run.samples[-1][1], run.samples[-1][2], watch, run):
             os.killpg(proc.pid, signal.SIGKILL)
             run.killed_in, run.killed_at = phase, now - start
-            kill = None
+            trigger = None
         if done or proc.poll() is not None:
             break
         time.sleep(POLL_S)
     run.rc = proc.wait()
+    run.samples.append((time.perf_counter() - start, count_shapes(folder / "data"),
+                        count_rows(folder / "out/results.sqlite")))
     while True:  # the tail the reader had not handed over yet
         try:
             line = lines.get(timeout=1.0)
@@ -229,28 +297,52 @@ def execute(config: BatteryConfig, folder: Path, layout: Layout, run: Run, kill:
     return run
 
 
-def reference_time(ref: Run, phase: str, position: float) -> float:
-    """When, in the reference call, ``phase`` had run for ``position`` seconds."""
-    for name, begin, end in ref.segments:
-        if name == phase:
-            if position <= end - begin:
-                return begin + position
-            position -= end - begin
-    return ref.seconds
+def reference_of(ref: Run) -> Reference:
+    """The planner's view of the uninterrupted call."""
+    shapes, rows = ref.samples[-1][1], ref.samples[-1][2]
+    report = [begin for phase, begin, _ in ref.segments if phase == "report"]
+    return Reference(
+        shapes=shapes, rows=rows, jobs=tuple(f for f, _, _ in ref.trainings),
+        job_seconds=tuple(max(end - begin, 0.1) for _, begin, end in ref.trainings),
+        job_starts=tuple(begin for _, begin, _ in ref.trainings),
+        shape_s=ref.in_phase["data"] / max(shapes, 1), row_s=ref.in_phase["evaluate"] / max(rows, 1),
+        report_s=max(ref.in_phase["report"], 0.1), samples=tuple(ref.samples),
+        report_start=report[0] if report else ref.seconds)
 
 
-def plan_kills(rng: random.Random, config: BatteryConfig, ref: Run) -> list[Kill]:
+def plan_kills(rng: random.Random, config: BatteryConfig, ref: Reference, weights: tuple[float, float]) -> list[Kill]:
     """``config.kills`` kills: each phase at least ``kills // 4`` times, the rest in training or evaluation
-    in proportion to the reference's time in them; each at a uniform moment of its phase; in the order
-    the reference meets those moments, so a resumed run reaches them in turn."""
+    in proportion to ``weights`` (the reference's seconds in them); each at a uniform work position of its
+    phase; in the order the reference met those positions, so the resumed calls reach them in turn."""
     each = config.kills // len(PHASES)
     phases = [p for p in PHASES for _ in range(each)]
-    weights = [max(ref.in_phase["train"], 1e-3), max(ref.in_phase["evaluate"], 1e-3)]
     phases += rng.choices(["train", "evaluate"], weights=weights, k=config.kills - len(phases))
-    kills = [Kill(p, rng.uniform(0.0, config.share * (1.0 if p == "report" else ref.in_phase[p])),
-                  rng.uniform(0.0, config.share)) for p in phases]
-    return sorted(kills, key=lambda k: reference_time(ref, k.phase, k.position * (
-        ref.in_phase["report"] if k.phase == "report" else 1.0)))
+    kills = []
+    for phase in phases:
+        delay, fallback = rng.uniform(0.0, config.share), rng.uniform(0.0, config.share)
+        if phase == "data":
+            unit = rng.randrange(max(ref.shapes, 1))
+            at = ref.time_of(1, unit)
+        elif phase == "train":
+            unit = rng.randrange(max(len(ref.jobs), 1))
+            at = ref.job_starts[unit] + delay * ref.job_seconds[unit] if ref.jobs else ref.report_start
+        elif phase == "evaluate":
+            unit = rng.randrange(max(ref.rows, 1))
+            at = ref.time_of(2, unit)
+        else:
+            unit, at = 0, ref.report_start + delay * ref.report_s
+        kills.append(Kill(phase, unit, delay, fallback, at))
+    return sorted(kills, key=lambda k: k.at)
+
+
+def describe(kill: Kill, ref: Reference) -> str:
+    if kill.phase == "data":
+        return f"data after shape {kill.unit}/{ref.shapes}"
+    if kill.phase == "train":
+        return f"train model {kill.unit + 1}/{len(ref.jobs)} at {100 * kill.delay:.0f} %"
+    if kill.phase == "evaluate":
+        return f"evaluate after row {kill.unit}/{ref.rows}"
+    return f"report at {100 * kill.delay:.0f} %"
 
 
 def temporaries(root: Path) -> list[Path]:
@@ -394,12 +486,13 @@ def leftovers(folder: Path, experiments: tuple[str, ...]) -> list[str]:
 
 
 def summary_of(run: Run) -> str:
-    """What a call did, from its lines: data built, models trained, rows added."""
-    built = sum(int(m.group(1)) for line in run.lines if (m := re.match(r"data \S+: (\d+) built", line)))
+    """What a call did: shapes built, trainings started, rows added (counted on disk, so a killed call
+    is credited too), and whether it finished its report."""
+    first, last = run.samples[0], run.samples[-1]
     trained = sum(line.startswith("train ") for line in run.lines)
-    rows = sum(int(m.group(1)) for line in run.lines if (m := re.match(r"\S+: (\d+) new rows", line)))
     report = any(line.startswith("report: ") for line in run.lines)
-    return f"{built} shapes built, {trained} trainings started, {rows} rows added{', report' if report else ''}"
+    return (f"{last[1] - first[1]} shapes built, {trained} trainings started, {last[2] - first[2]} rows added"
+            f"{', report' if report else ''}")
 
 
 def battery(config: BatteryConfig) -> int:
@@ -416,7 +509,7 @@ def battery(config: BatteryConfig) -> int:
     rng = random.Random(config.seed)
     print(f"command (in {work}/ref and {work}/kill): {' '.join(command(config))}", flush=True)
 
-    ref = execute(config, work / "ref", layout, Run(0), None, {}, work / "logs" / "ref.log")
+    ref = execute(config, work / "ref", layout, Run(0), None, work / "logs" / "ref.log")
     print(f"reference: rc {ref.rc}, {ref.seconds:.1f} s; "
           + ", ".join(f"{p} {ref.in_phase[p]:.1f} s" for p in PHASES), flush=True)
     if ref.rc != 0:
@@ -424,27 +517,25 @@ def battery(config: BatteryConfig) -> int:
         return 1
 
     runs: list[Run] = []
-    spent = {**dict.fromkeys(PHASES, 0.0), "report": ref.in_phase["report"]}
-    plan = plan_kills(rng, config, ref)
-    print("planned: " + ", ".join(f"{k.phase} at {k.position:.1f} s" if k.phase != "report" else
-                                  f"report at {100 * k.position:.0f} %" for k in plan), flush=True)
+    reference = reference_of(ref)
+    report_s = reference.report_s
+    plan = plan_kills(rng, config, reference, (max(ref.in_phase["train"], 1e-3), max(ref.in_phase["evaluate"], 1e-3)))
+    print("planned: " + "; ".join(describe(k, reference) for k in plan), flush=True)
     # a call that finishes before its kill is due is followed by another with the same kill (a few at most)
     while len([r for r in runs if r.killed_in]) < config.kills and len(runs) < config.kills + 5:
         kill = plan[len([r for r in runs if r.killed_in])]
-        run = execute(config, work / "kill", layout, Run(len(runs) + 1, kill.phase), kill, spent,
-                      work / "logs" / f"run{len(runs) + 1:02d}.log")
-        for p in PHASES[:-1]:
-            spent[p] += run.in_phase[p]
-        if run.rc == 0:  # a whole report: the shortest one seen is the window of the next report kill
-            spent["report"] = min(spent["report"], run.in_phase["report"])
+        run = execute(config, work / "kill", layout, Run(len(runs) + 1, kill.phase),
+                      Trigger(kill, reference, report_s), work / "logs" / f"run{len(runs) + 1:02d}.log")
+        if run.rc == 0:
+            report_s = min(report_s, max(run.in_phase["report"], 0.05))
         run.temporaries_after = len(temporaries(work / "kill"))
         run.rows_after = len(store_rows(work / "kill" / "out" / "results.sqlite"))
         runs.append(run)
-        print(f"run {run.index:2d}: target {kill.phase:8s} -> "
+        print(f"run {run.index:2d}: target {describe(kill, reference):32s} -> "
               + (f"killed in {run.killed_in} at {run.killed_at:.1f} s" if run.killed_in else f"exited rc {run.rc}")
               + f"; {summary_of(run)}; {run.rows_after} rows stored, {run.temporaries_after} temporaries",
               flush=True)
-    final = execute(config, work / "kill", layout, Run(len(runs) + 1), None, spent, work / "logs" / "final.log")
+    final = execute(config, work / "kill", layout, Run(len(runs) + 1), None, work / "logs" / "final.log")
     runs.append(final)
     return verdict(config, exps, ref, runs)
 
