@@ -23,14 +23,16 @@ class SPSRConfig:
     samples_per_node: minimum points per octree node (caps the depth on sparse input).
     point_weight: screening weight of the interpolation constraint (4 is the default).
     scale: ratio of the reconstruction cube to the input's bounding cube.
-    threads: solver threads.
+    threads: solver threads.  1 by default: with 2, identical calls gave three different
+        meshes in three runs (the parallel solver's sums depend on thread timing), and a row must
+        be a pure function of its key; one thread costs about 0.1 s more per 1k-point cloud.
     """
 
     depth: int = 8
     samples_per_node: float = 1.5
     point_weight: float = 4.0
     scale: float = 1.1
-    threads: int = 2
+    threads: int = 1
 
 
 class ScreenedPoisson:

@@ -231,7 +231,7 @@ def check_reconstruct(points: np.ndarray, normals: np.ndarray, method: str, reso
     """``nkf-bench reconstruct`` in-process: a mesh file on success, nothing and one line on failure."""
     from benchmarks import cli
 
-    overrides = {"spsr": ["--set", "spsr.depth=6", "--set", "spsr.threads=1"]}.get(method, [])
+    overrides = {"spsr": ["--set", "spsr.depth=6"]}.get(method, [])
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / "scan.ply"
         source.write_bytes(_ply_cloud(points, normals, binary=False))

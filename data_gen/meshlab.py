@@ -29,7 +29,8 @@ class PoissonSettings:
     depth: octree depth; fulldepth: depth below which the octree is complete;
     samples_per_node: minimum points per node; point_weight: screening weight;
     scale: reconstruction cube / input bounding cube; iters: Gauss-Seidel
-    iterations; threads: solver threads.
+    iterations; threads: solver threads (1: more than one makes the result
+    depend on thread timing).
     """
 
     depth: int = 8
@@ -38,7 +39,7 @@ class PoissonSettings:
     point_weight: float = 4.0
     scale: float = 1.1
     iters: int = 8
-    threads: int = 2
+    threads: int = 1
 
 
 def _poisson_job(points: np.ndarray, normals: np.ndarray, settings: dict) -> tuple[np.ndarray, np.ndarray]:

@@ -115,3 +115,11 @@ def test_bad_inputs_are_refused_clearly(method, bad, message):
         points, normals = points[:3], normals[:3]
     with pytest.raises(InputError, match=message):
         method.reconstruct(points, normals, ExtractionConfig(resolution=32))
+
+
+def test_spsr_gives_the_same_mesh_every_call():
+    # a row must be a pure function of its key: the multi-threaded solver was not
+    _, points, normals = sphere_cloud(800)
+    first, second = (ScreenedPoisson().reconstruct(points, normals).mesh for _ in range(2))
+    np.testing.assert_array_equal(first.vertices, second.vertices)
+    np.testing.assert_array_equal(first.faces, second.faces)
