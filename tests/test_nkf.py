@@ -31,21 +31,23 @@ def test_solve_gradients_match_finite_differences():
 
 
 def test_zero_features_reproduce_the_plain_kernel_fit():
-    points, normals = cloud()
-    model = NeuralKernelField(NKFConfig(backbone=SMALL, feature_scale=1.0, regularization=1e-4))
+    # in float64: at lambda = 1e-4 the Gram's condition number (~1e5) makes a float32 fit
+    # differ by ~1 % from any reference, and by as much between 1 and 2 threads
+    points, normals = (t.double() for t in cloud())
+    model = NeuralKernelField(NKFConfig(backbone=SMALL, feature_scale=1.0, regularization=1e-4)).double()
     with torch.no_grad():
         model.log_scale.fill_(-1e9)  # s = exp(-1e9) = 0: phi is switched off
         fitted = model.fit(points, normals)
-        queries = torch.rand(500, 3) - 0.5
-        f_nkf = model.evaluate(fitted, queries).double()
+        queries = torch.rand(500, 3, generator=torch.Generator().manual_seed(0), dtype=torch.float64) - 0.5
+        f_nkf = model.evaluate(fitted, queries)
     # the Neural Splines code path on the same centres (X+ and X-, no surface points)
     centres = torch.cat([points + 0.005 * normals, points - 0.005 * normals]).double()
     targets = torch.cat([torch.full((200,), 0.005), torch.full((200,), -0.005)]).double()
     gram = neural_spline_kernel(centres, centres)
     alpha = torch.linalg.solve(gram + 1e-4 * torch.diagonal(gram).mean() * torch.eye(400, dtype=torch.float64),
                                targets)
-    f_ns = neural_spline_kernel(queries.double(), centres) @ alpha
-    assert torch.allclose(f_nkf, f_ns, atol=2e-4)
+    f_ns = neural_spline_kernel(queries, centres) @ alpha
+    assert torch.allclose(f_nkf, f_ns, atol=1e-8)
     # and the same sign as the NS baseline (which also uses the surface points) almost everywhere
     ns = NeuralSplines(NeuralSplinesConfig()).fit(points.numpy(), normals.numpy())
     agree = np.mean(np.sign(ns(queries.numpy())) == np.sign(f_nkf.numpy()))
