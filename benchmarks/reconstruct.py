@@ -80,7 +80,7 @@ def _read(path: Path, mesh_samples: int, seed: int) -> tuple[np.ndarray, np.ndar
             raise InputError(f"{path}: unsupported file type {suffix!r} (PLY, XYZ text, NPZ or a mesh)")
         loaded = trimesh.load(path, process=False)
         if isinstance(loaded, trimesh.Scene):
-            loaded = loaded.dump(concatenate=True)
+            loaded = loaded.to_geometry()
     except InputError:
         raise
     except Exception as exc:
