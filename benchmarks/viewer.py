@@ -22,7 +22,7 @@ from importlib import resources
 import numpy as np
 import trimesh
 
-from data_gen.meshclean import clean_mesh, clean_trimesh
+from data_gen.meshclean import clean_trimesh
 from data_gen.meshlab import MeshlabError, quadric_decimation
 from data_gen.native import NativeCrash
 
@@ -40,20 +40,20 @@ def _is_empty(mesh: trimesh.Trimesh | None) -> bool:
 
 
 def decimate(mesh: trimesh.Trimesh, max_faces: int = DEFAULT_MAX_FACES) -> trimesh.Trimesh:
-    """``mesh`` itself when it has at most ``max_faces`` faces, else a quadric-decimated copy.
+    """``mesh`` cleaned, and quadric-decimated when it has more than ``max_faces`` faces.
 
-    The mesh is cleaned first (pymeshlab's decimation segfaults on zero-area and
-    duplicated faces) and decimated in a child process, so a crash raises
+    Cleaning (:func:`data_gen.meshclean.clean_trimesh`; a clean mesh comes back
+    as itself) drops faces with NaN corners, no area or a duplicate: the viewer
+    cannot draw them and pymeshlab's decimation segfaults on them.  The
+    decimation runs in a child process, so a crash raises
     :class:`data_gen.native.NativeCrash` instead of ending the report.  The
     result is deterministic: the same input gives the same vertices and faces.
     """
     if max_faces < 1:
         raise ValueError(f"max_faces must be positive, got {max_faces}")
-    if len(mesh.faces) <= max_faces:
-        return mesh
-    clean = clean_mesh(mesh.vertices, mesh.faces, "mesh to decimate", allow_empty=True)
+    clean = clean_trimesh(mesh, "mesh to show", allow_empty=True)
     if len(clean.faces) <= max_faces:
-        return clean.trimesh()
+        return clean
     vertices, faces = quadric_decimation(clean.vertices, clean.faces, max_faces)
     return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
@@ -74,11 +74,9 @@ def mesh_payload(mesh: trimesh.Trimesh | None, max_faces: int = DEFAULT_MAX_FACE
     empty = {"empty": True, "vertexCount": 0, "faceCount": 0, "positions": "", "indices": "", "bounds": None}
     if _is_empty(mesh):
         return empty
-    # faces with NaN corners or no area are dropped: the page shows what is left
-    mesh = clean_trimesh(mesh, "mesh to show", allow_empty=True)
-    if _is_empty(mesh):
+    small = decimate(mesh, max_faces)  # cleaned too: the page shows what is left
+    if _is_empty(small):
         return empty
-    small = decimate(mesh, max_faces)
     positions = np.asarray(small.vertices, dtype="<f4")
     indices = np.asarray(small.faces, dtype="<u4")
     if not np.isfinite(positions).all():  # finite in float64 but beyond float32
