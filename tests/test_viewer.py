@@ -194,13 +194,18 @@ def test_dragging_one_view_turns_every_view_of_the_figure(tmp_path, chromium):
       first.dispatchEvent(new PointerEvent("pointerdown", at));
       first.dispatchEvent(new PointerEvent("pointermove", Object.assign({}, at, {clientX: 110, clientY: 70})));
       first.dispatchEvent(new PointerEvent("pointerup", at));
-      requestAnimationFrame(function () {
-        requestAnimationFrame(function () {
-          var after = Array.prototype.map.call(canvases, snapshot);
-          document.documentElement.dataset.changed = String(
-            before.filter(function (v, i) { return v !== after[i]; }).length);
-        });
-      });
+      // the viewer redraws in an animation frame, which headless Chromium schedules late under
+      // load: poll (timers advance with the virtual-time budget) instead of waiting two frames
+      var tries = 0;
+      (function check() {
+        var after = Array.prototype.map.call(canvases, snapshot);
+        var changed = before.filter(function (v, i) { return v !== after[i]; }).length;
+        if (changed === canvases.length || ++tries >= 40) {
+          document.documentElement.dataset.changed = String(changed);
+        } else {
+          setTimeout(check, 50);
+        }
+      })();
     });
     </script>"""
     result = open_page(_page(tmp_path, figure + probe), chromium=chromium, budget_ms=5000)
