@@ -9,9 +9,11 @@ DATA   ?= data/smoke
 
 .PHONY: demo test install clean browser
 
-$(STAMP): pyproject.toml constraints.txt
+$(STAMP): pyproject.toml constraints.txt nkf/csrc/nsk.cpp nkf/csrc/coefficients.h
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test]'
+	@# the fused C++ kernel (nkf/csrc); without a compiler the methods fall back to torch, with a notice
+	-$(BIN)/python -m nkf.fused
 	touch $(STAMP)
 
 install: $(STAMP)

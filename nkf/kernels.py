@@ -14,6 +14,12 @@ so one matrix product gives every entry, and the rest is per-entry arithmetic.
 That arithmetic, not the product, dominates the cost, so it runs in place on
 cache-sized row blocks.
 
+The arithmetic runs fused in C++ (nkf/csrc/nsk.cpp via nkf.fused: the cosine
+c = <x~, z~> / (a b) of normalised rows from one matrix product, then one square
+root and a polynomial per entry); without a C++ compiler the torch code below
+does the same, about 5x slower.  :func:`kernel_matvec` evaluates K(x, z) @ w
+without forming K when no gradient is needed (the mesh extraction hot path).
+
 Gradients: dK/du and dK/da contain cot(theta) and 1/sin(theta), which are
 infinite at theta = 0 although their combination (the gradient with respect to
 x) stays bounded.  The forward pass is exact; the backward pass clamps sin(theta)
@@ -25,6 +31,8 @@ from __future__ import annotations
 import math
 
 import torch
+
+from nkf import fused
 
 _BLOCK = 1024
 _SIN_MIN = 1e-6
@@ -57,7 +65,7 @@ def _entries(u: torch.Tensor, ab: torch.Tensor) -> torch.Tensor:
     return theta.mul_(ab).mul_(1.0 / math.pi)
 
 
-def _kernel_forward(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+def _torch_forward(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
     a = x.norm(dim=1)
     b = z.norm(dim=1)
     out = torch.empty(x.shape[0], z.shape[0], dtype=x.dtype, device=x.device)
@@ -68,17 +76,53 @@ def _kernel_forward(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
     return out
 
 
+def _fused_forward(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    a, b = x.norm(dim=1), z.norm(dim=1)
+    out = torch.mm(x / a[:, None], (z / b[:, None]).T)
+    # coincident rows snap to k = 2 pi, so K(x, x) = 2 |x~|^2 to rounding and duplicated points give
+    # identical rows, as in the torch path
+    return fused.gram_(out, a, b)
+
+
+def _fused_backward(x: torch.Tensor, z: torch.Tensor, grad: torch.Tensor, need_x: bool, need_z: bool):
+    """Gradients of sum(grad * K(x, z)) by rows of ``x``, from fused per-entry factors.
+
+    With x^ = x~ / a and z^ = z~ / b:  grad_x_i = 1/pi [ (sum_j g_ij b_j (k - c k')) x^_i + sum_j g_ij b_j k' z^_j ]
+    and symmetrically for z (k' is taken as 2 pi on coincident pairs, which makes K(x, x)'s gradient exact).
+    """
+    a, b = x.norm(dim=1), z.norm(dim=1)
+    xn, zn = x / a[:, None], z / b[:, None]
+    grad_x = torch.empty_like(x) if need_x else None
+    grad_z = torch.zeros_like(z) if need_z else None
+    bz = b[:, None] * zn
+    for i in range(0, x.shape[0], _BLOCK):
+        rows = slice(i, i + _BLOCK)
+        c = torch.mm(xn[rows], zn.T)
+        g = grad[rows].contiguous().clone()
+        fused.grad_(c, g)  # c <- g (k - c k'), g <- g k'
+        if grad_x is not None:
+            grad_x[rows] = ((c @ b)[:, None] * xn[rows] + g @ bz) * (1.0 / math.pi)
+        if grad_z is not None:
+            ax = a[rows, None] * xn[rows]
+            grad_z += ((c.T @ a[rows])[:, None] * zn + g.T @ ax) * (1.0 / math.pi)
+    return grad_x, grad_z
+
+
 class _NeuralSplineKernel(torch.autograd.Function):
     """K(x~, z~) for homogeneous inputs, with a clamped analytic backward."""
 
     @staticmethod
-    def forward(ctx, x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    def forward(ctx, x: torch.Tensor, z: torch.Tensor, same: bool) -> torch.Tensor:
         ctx.save_for_backward(x, z)
-        return _kernel_forward(x, z)
+        if fused.library() is None:
+            return _torch_forward(x, z)
+        return _fused_forward(x, x if same else z)
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
         x, z = ctx.saved_tensors
+        if fused.library() is not None:
+            return (*_fused_backward(x, z, grad, ctx.needs_input_grad[0], ctx.needs_input_grad[1]), None)
         a = x.norm(dim=1)
         b = z.norm(dim=1)
         tol = 4.0 * torch.finfo(x.dtype).eps
@@ -104,7 +148,7 @@ class _NeuralSplineKernel(torch.autograd.Function):
                 grad_x[i : i + _BLOCK] = gu @ z + (gab @ b)[:, None] * xb / ab_[:, None]
             if grad_z is not None:
                 grad_z += gu.T @ xb + (gab.T @ ab_)[:, None] * z / b[:, None]
-        return grad_x, grad_z
+        return grad_x, grad_z, None
 
 
 def neural_spline_kernel(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
@@ -113,4 +157,26 @@ def neural_spline_kernel(x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
     The inputs are points (d = 3) or points with features ([x : phi(x)], eq. 8);
     the homogeneous coordinate is appended here.  Differentiable in both inputs.
     """
-    return _NeuralSplineKernel.apply(homogeneous(x), homogeneous(z))
+    hx = homogeneous(x)
+    return _NeuralSplineKernel.apply(hx, hx if z is x else homogeneous(z), z is x)
+
+
+def kernel_matvec(x: torch.Tensor, z: torch.Tensor, w: torch.Tensor, accumulate: torch.dtype | None = None,
+                  chunk: int = 65_536) -> torch.Tensor:
+    """K(x, z) @ w for ``x`` : (n, d), ``z`` : (m, d), ``w`` : (m,); returns (n,) in ``accumulate``.
+
+    Without gradients and with the fused kernel, K is never formed: each entry is
+    made and summed in registers.  Entries are computed in x's dtype, the sum in
+    ``accumulate`` (default x's dtype; float64 with float32 entries is supported).
+    Otherwise (autograd, or no compiler) K is formed ``chunk`` rows at a time.
+    """
+    accumulate = accumulate or x.dtype
+    needs_grad = torch.is_grad_enabled() and (x.requires_grad or z.requires_grad or w.requires_grad)
+    if needs_grad or fused.library() is None:
+        return torch.cat([(neural_spline_kernel(x[i : i + chunk], z).to(accumulate) @ w.to(accumulate))
+                          for i in range(0, len(x), chunk)])
+    with torch.no_grad():
+        hx, hz = homogeneous(x), homogeneous(z.to(x.dtype))
+        a, b = hx.norm(dim=1), hz.norm(dim=1)
+        sums = fused.matvec(hx / a[:, None], hz / b[:, None], (b * w.to(b.dtype)), accumulate)
+        return sums * (a.to(accumulate) * (1.0 / math.pi))

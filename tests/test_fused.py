@@ -1,0 +1,148 @@
+"""The fused C++ kernel against the pair-by-pair reference and the torch path."""
+
+import math
+import shutil
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from nkf import fused, kernels
+from nkf.kernels import kernel_matvec, neural_spline_kernel
+from tests.test_kernels import naive_kernel
+
+pytestmark = pytest.mark.skipif(fused.library() is None, reason="fused kernel not built (no C++ compiler)")
+
+
+def cloud(n, d, seed, dtype=torch.float64, scale=0.4):
+    return torch.randn(n, d, generator=torch.Generator().manual_seed(seed), dtype=dtype) * scale
+
+
+@pytest.fixture
+def torch_path(monkeypatch):
+    """Run the kernels through the plain torch code (``.undo()`` returns to the fused one)."""
+    monkeypatch.setattr(fused, "library", lambda: None)
+    return monkeypatch
+
+
+@pytest.mark.skipif(shutil.which("g++") is None, reason="no g++")
+def test_a_machine_with_a_compiler_gets_the_fused_kernel():
+    out = subprocess.run([sys.executable, "-c", "from nkf import fused; print(fused.library() is not None)"],
+                         capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True" and "unavailable" not in out.stderr
+
+
+@pytest.mark.parametrize("d", [3, 19, 70])  # 70: rows wider than the C++ row buffer
+def test_float32_and_float64_entries_match_the_reference(d):
+    x, z = cloud(21, d, 0), cloud(300, d, 1)  # 21 rows: a short row block; 300: a partial column tile
+    ref = naive_kernel(x[:, :3], z[:, :3]) if d == 3 else neural_spline_kernel_reference(x, z)
+    torch.testing.assert_close(neural_spline_kernel(x, z), ref, rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(neural_spline_kernel(x.float(), z.float()).double(), ref, rtol=2e-6, atol=2e-6)
+
+
+def neural_spline_kernel_reference(x, z):
+    """Eq. 14 in float64 from arccos, vectorised (the pair loop is slow at these sizes)."""
+    hx, hz = kernels.homogeneous(x), kernels.homogeneous(z)
+    a, b = hx.norm(dim=1), hz.norm(dim=1)
+    c = ((hx @ hz.T) / (a[:, None] * b[None, :])).clamp(-1, 1)
+    theta = torch.arccos(c)
+    return a[:, None] * b[None, :] / math.pi * (torch.sin(theta) + 2 * (math.pi - theta) * c)
+
+
+@pytest.mark.parametrize("dtype,accumulate,tol", [(torch.float64, torch.float64, 1e-11),
+                                                  (torch.float32, torch.float64, 3e-6),
+                                                  (torch.float32, torch.float32, 3e-5)])
+@pytest.mark.parametrize("d", [3, 19])
+def test_matvec_matches_the_formed_matrix(dtype, accumulate, tol, d):
+    x, z = cloud(1003, d, 2), cloud(517, d, 3)
+    w = cloud(517, 1, 4)[:, 0]
+    ref = neural_spline_kernel_reference(x, z) @ w
+    got = kernel_matvec(x.to(dtype), z.to(dtype), w.to(dtype), accumulate)
+    assert got.dtype == accumulate and got.shape == (1003,)
+    scale = (neural_spline_kernel_reference(x, z).abs() @ w.abs()).max()
+    assert (got.double() - ref).abs().max() / scale < tol
+
+
+def test_matvec_of_one_row_and_one_column():
+    x, z, w = cloud(1, 3, 5), cloud(1, 3, 6), torch.tensor([2.0], dtype=torch.float64)
+    torch.testing.assert_close(kernel_matvec(x, z, w), naive_kernel(x, z)[:, 0] * 2.0, rtol=1e-12, atol=0)
+
+
+def test_matvec_with_gradients_takes_the_formed_path_and_agrees():
+    x = cloud(40, 19, 7, torch.float32).requires_grad_(True)
+    z, w = cloud(30, 19, 8, torch.float32), cloud(30, 1, 9, torch.float32)[:, 0]
+    f = kernel_matvec(x, z, w)
+    assert f.requires_grad
+    torch.testing.assert_close(f.detach(), kernel_matvec(x.detach(), z, w), rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("d", [3, 19])
+def test_gradients_match_the_reference_in_float64_and_float32(d):
+    x, z = cloud(25, d, 10), cloud(18, d, 11)
+    g = cloud(25, 18, 12)
+    ref = torch.autograd.grad((neural_spline_kernel_reference(x.requires_grad_(True), z.requires_grad_(True)) * g)
+                              .sum(), (x, z))
+    for dtype, tol in ((torch.float64, 1e-10), (torch.float32, 2e-4)):
+        xs, zs = x.detach().to(dtype).requires_grad_(True), z.detach().to(dtype).requires_grad_(True)
+        got = torch.autograd.grad((neural_spline_kernel(xs, zs) * g.to(dtype)).sum(), (xs, zs))
+        for r, o in zip(ref, got):
+            assert (o.double() - r).abs().max() / r.abs().max() < tol
+
+
+def test_the_exact_diagonal_and_its_gradient():
+    x = cloud(30, 19, 13).requires_grad_(True)
+    k = neural_spline_kernel(x, x)
+    sq = 1 + (x * x).sum(dim=1)
+    torch.testing.assert_close(torch.diagonal(k), 2 * sq, rtol=1e-14, atol=0)
+    # d/dx of K(x, x) = 2 |x~|^2 is 4 x, once both arguments move together
+    (grad,) = torch.autograd.grad(torch.diagonal(k).sum(), x)
+    torch.testing.assert_close(grad, 4 * x.detach(), rtol=1e-12, atol=1e-12)
+    for dtype in (torch.float32, torch.float64):
+        xs = x.detach().to(dtype).requires_grad_(True)
+        (gs,) = torch.autograd.grad(torch.diagonal(neural_spline_kernel(xs, xs)).sum(), xs)
+        torch.testing.assert_close(gs, 4 * xs.detach(), rtol=1e-5, atol=1e-5)
+
+
+def test_coincident_points_give_identical_rows_and_finite_gradients():
+    x = cloud(20, 3, 14, torch.float32)
+    x = torch.cat([x, x[:5]])  # five duplicated points
+    k = neural_spline_kernel(x, x)
+    torch.testing.assert_close(k[20:], k[:5], rtol=0, atol=0)
+    torch.testing.assert_close(torch.diagonal(k), 2 * (1 + (x * x).sum(dim=1)), rtol=2e-7, atol=0)
+    xs = x.clone().requires_grad_(True)
+    (grad,) = torch.autograd.grad((neural_spline_kernel(xs, xs) * cloud(25, 25, 15, torch.float32)).sum(), xs)
+    assert torch.isfinite(grad).all()
+
+
+def test_nearly_coincident_points_stay_close_to_float64():
+    x = cloud(50, 3, 16)
+    z = x + 1e-4 * cloud(50, 3, 17)  # pairs 1e-4 apart: far below the offset epsilon of the methods
+    ref = neural_spline_kernel_reference(x, z)
+    got = neural_spline_kernel(x.float(), z.float()).double()
+    assert ((got - ref).abs() / ref.abs()).max() < 2e-4
+
+
+def test_torch_path_and_fused_path_agree(torch_path):
+    x, z = cloud(40, 19, 18, torch.float32), cloud(33, 19, 19, torch.float32)
+    w = cloud(33, 1, 20, torch.float32)[:, 0]
+    slow_k, slow_f = neural_spline_kernel(x, z), kernel_matvec(x, z, w)
+    torch_path.undo()
+    torch.testing.assert_close(neural_spline_kernel(x, z), slow_k, rtol=2e-5, atol=2e-5)
+    torch.testing.assert_close(kernel_matvec(x, z, w), slow_f, rtol=1e-4, atol=1e-4)
+
+
+def test_without_a_compiler_the_torch_path_runs_with_one_notice(tmp_path):
+    code = ("import os, torch; from nkf import fused; fused.SOURCE_DIR = fused.Path(os.environ['SRC']); "
+            "from nkf.kernels import kernel_matvec; x = torch.rand(9, 3); "
+            "print(float(kernel_matvec(x, x, torch.ones(9))[0]) > 0)")
+    src = tmp_path / "csrc"
+    src.mkdir()
+    for name in fused.SOURCES:
+        (src / name).write_bytes((fused.SOURCE_DIR / name).read_bytes())
+    env = {"PATH": "/nonexistent", "CXX": "", "SRC": str(src), "XDG_CACHE_HOME": str(tmp_path / "cache"),
+           "HOME": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.strip() == "True"
+    notices = [line for line in out.stderr.splitlines() if "fused kernel unavailable" in line]
+    assert len(notices) == 1 and "compiler" in notices[0]
