@@ -17,7 +17,7 @@ import torch
 from nkf.constraints import offset_constraints
 from nkf.extraction import ExtractionConfig, extract_mesh
 from nkf.interface import InputError, Reconstruction, ReconstructionError, validate_cloud
-from nkf.kernels import neural_spline_kernel
+from nkf.kernels import kernel_matvec, neural_spline_kernel
 from nkf.solve import SolveError, ridge_solve
 
 
@@ -61,9 +61,7 @@ class KernelField:
     @torch.no_grad()
     def __call__(self, points: np.ndarray) -> np.ndarray:
         q = torch.as_tensor(np.asarray(points), dtype=self.centres.dtype)
-        out = torch.cat([neural_spline_kernel(q[i : i + self.chunk], self.centres).to(torch.float64) @ self.alpha
-                         for i in range(0, len(q), self.chunk)])
-        return out.numpy()
+        return kernel_matvec(q, self.centres, self.alpha, torch.float64, chunk=self.chunk).numpy()
 
 
 class NeuralSplines:

@@ -25,7 +25,7 @@ from torch import nn
 
 from nkf.backbone import Backbone, BackboneConfig, interpolate
 from nkf.constraints import offset_constraints
-from nkf.kernels import neural_spline_kernel
+from nkf.kernels import kernel_matvec, neural_spline_kernel
 from nkf.solve import ridge_solve_differentiable
 
 
@@ -121,8 +121,8 @@ class NeuralKernelField(nn.Module):
 
     def evaluate(self, fitted: FittedField, queries: torch.Tensor) -> torch.Tensor:
         """f at ``queries`` (q, 3) -> (q,); differentiable, in blocks of ``eval_chunk``."""
-        out = [neural_spline_kernel(self.lift(fitted.grid, queries[i : i + self.config.eval_chunk]), fitted.lifted)
-               @ fitted.coefficients for i in range(0, len(queries), self.config.eval_chunk)]
+        out = [kernel_matvec(self.lift(fitted.grid, queries[i : i + self.config.eval_chunk]), fitted.lifted,
+                             fitted.coefficients) for i in range(0, len(queries), self.config.eval_chunk)]
         return torch.cat(out)
 
     def logits(self, f: torch.Tensor) -> torch.Tensor:
