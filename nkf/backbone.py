@@ -78,9 +78,28 @@ class CellPointNet(nn.Module):
         return pooled.T.reshape(-1, grid, grid, grid)
 
 
+class Conv3d(nn.Conv3d):
+    """``nn.Conv3d`` (same parameters, same checkpoints) that runs oneDNN on channels-last CPU input.
+
+    For one 32^3 grid with 16-32 channels, PyTorch picks its im2col ``slow_conv3d`` (it takes
+    oneDNN only for batches or wide inputs); oneDNN on channels-last tensors ran the U-Net's
+    forward + backward 1.8x as fast here (1.1 s against 2.0 s on one core), with the same values
+    to float32 rounding.  Other devices and layouts take the stock path.
+    """
+
+    def _conv_forward(self, input: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
+        if (input.device.type != "cpu" or input.dtype != torch.float32 or self.padding_mode != "zeros"
+                or not torch.backends.mkldnn.is_available() or not isinstance(self.padding, tuple)
+                or not input.is_contiguous(memory_format=torch.channels_last_3d)):
+            return super()._conv_forward(input, weight, bias)
+        weight = weight.contiguous(memory_format=torch.channels_last_3d)
+        return torch.ops.aten.mkldnn_convolution(input, weight, bias, list(self.padding), list(self.stride),
+                                                 list(self.dilation), self.groups)
+
+
 def _block(cin: int, cout: int, groups: int) -> nn.Sequential:
-    return nn.Sequential(nn.Conv3d(cin, cout, 3, padding=1), nn.GroupNorm(min(groups, cout), cout), nn.ReLU(),
-                         nn.Conv3d(cout, cout, 3, padding=1), nn.GroupNorm(min(groups, cout), cout), nn.ReLU())
+    return nn.Sequential(Conv3d(cin, cout, 3, padding=1), nn.GroupNorm(min(groups, cout), cout), nn.ReLU(),
+                         Conv3d(cout, cout, 3, padding=1), nn.GroupNorm(min(groups, cout), cout), nn.ReLU())
 
 
 class UNet3D(nn.Module):
@@ -92,6 +111,8 @@ class UNet3D(nn.Module):
     feature scale instead (see nkf.model).
     """
 
+    cpu_layout = torch.channels_last_3d  # the fast convolution layout on CPU (see Conv3d)
+
     def __init__(self, cin: int, channels: tuple[int, ...], cout: int, groups: int) -> None:
         super().__init__()
         self.down = nn.ModuleList()
@@ -101,9 +122,11 @@ class UNet3D(nn.Module):
             prev = c
         self.up = nn.ModuleList(_block(channels[i] + channels[i + 1], channels[i], groups)
                                 for i in range(len(channels) - 1))
-        self.out = nn.Conv3d(channels[0], cout, 1)
+        self.out = Conv3d(channels[0], cout, 1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.device.type == "cpu":
+            x = x.contiguous(memory_format=self.cpu_layout)
         skips = []
         for i, block in enumerate(self.down):
             x = block(x if i == 0 else F.max_pool3d(x, 2))
@@ -111,7 +134,7 @@ class UNet3D(nn.Module):
         for i in reversed(range(len(self.up))):
             x = F.interpolate(x, scale_factor=2, mode="trilinear", align_corners=False)
             x = self.up[i](torch.cat([x, skips[i]], dim=1))
-        return self.out(x)
+        return self.out(x).contiguous()
 
 
 class Backbone(nn.Module):

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import torch
 
 
@@ -12,6 +15,31 @@ class SolveError(RuntimeError):
 # extra diagonal, relative to mean(diag G), tried in turn (in float64) when Cholesky fails: a float32
 # factorisation of an ill-conditioned Gram (near-duplicate points) can break down below lambda
 JITTER = (0.0, 1e-6, 1e-5, 1e-4, 1e-3)
+
+
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """Run the enclosed torch calls on one thread.
+
+    For triangular solves with a few right-hand sides (O(m^2) work, memory-bound), MKL's
+    threaded path was 50x slower than one thread here: 2000^2 float32 ``cholesky_solve``
+    took 270 ms with 2 threads and 5 ms with 1 on a 2-core machine under load.
+    """
+    threads = torch.get_num_threads()
+    if threads == 1:
+        yield
+        return
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+def cholesky_solve(rhs: torch.Tensor, factor: torch.Tensor) -> torch.Tensor:
+    """``torch.cholesky_solve`` for a few right-hand sides ``rhs`` (m, k), on one thread (see one_thread)."""
+    with one_thread():
+        return torch.cholesky_solve(rhs, factor)
 
 
 def _cholesky(system: torch.Tensor) -> torch.Tensor:
@@ -44,7 +72,7 @@ def ridge_solve(gram: torch.Tensor, targets: torch.Tensor, regularization: float
     system = gram + lam * torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device)
     factor = _cholesky(system)
     rhs = targets[:, None] if targets.ndim == 1 else targets
-    alpha = torch.cholesky_solve(rhs.to(factor.dtype), factor).to(targets.dtype)
+    alpha = cholesky_solve(rhs.to(factor.dtype), factor).to(targets.dtype)
     return alpha[:, 0] if targets.ndim == 1 else alpha
 
 
@@ -58,14 +86,14 @@ class _CholeskySolve(torch.autograd.Function):
     @staticmethod
     def forward(ctx, system: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         factor = _cholesky(system)
-        alpha = torch.cholesky_solve(targets[:, None].to(factor.dtype), factor)[:, 0]
+        alpha = cholesky_solve(targets[:, None].to(factor.dtype), factor)[:, 0]
         ctx.save_for_backward(factor, alpha)
         return alpha.to(targets.dtype)
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
         factor, alpha = ctx.saved_tensors
-        grad_y = torch.cholesky_solve(grad[:, None].to(factor.dtype), factor)[:, 0]
+        grad_y = cholesky_solve(grad[:, None].to(factor.dtype), factor)[:, 0]
         grad_a = -grad_y[:, None] * alpha[None, :] if ctx.needs_input_grad[0] else None
         return (None if grad_a is None else grad_a.to(grad.dtype)), grad_y.to(grad.dtype)
 
