@@ -1,11 +1,15 @@
-"""NKF inference timing by stage (paper Table 7), beside NS and SPSR on the same inputs.
+"""Per-object reconstruction time of NKF beside Neural Splines and screened Poisson, in one run (paper Table 7).
 
-    python -m benchmarks.bench_nkf --checkpoint checkpoints/nkf.pt [--dataset data/smoke] [--shapes 3]
+    python -m benchmarks.bench_nkf [--dataset data/smoke] [--shapes 8] [--resolution 128] [--points 1000]
 
-Stages for NKF: encoder (PointNet + U-Net), solve (Gram matrix + Cholesky),
-evaluation (field on the coarse-to-fine grid) and marching cubes, at 1k input
-points and 128^3.  The paper's figures (Quadro GV100, one fused CUDA kernel,
-dense 2.1 M evaluation points) are printed for reference.
+Every method runs through its registered ``reconstruct`` (the path the benchmark
+and ``nkf-bench reconstruct`` use) on the same inputs: ``--points`` noise-free
+points of each test shape, meshed at ``--resolution``^3 coarse-to-fine.  One
+warm-up object first (library loads, thread pools), then the median over the
+shapes of each stage and of the total, and the time ratios NKF / SPSR and
+NKF / NS.  NKF's stages: encoder (PointNet + U-Net), solve (Gram matrix +
+Cholesky), evaluation (field on the refined grid), marching cubes.  The paper's
+figures (Quadro GV100, dense 2.1 M evaluations) are printed for reference.
 """
 
 from __future__ import annotations
@@ -15,75 +19,61 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from baselines.neural_splines import NeuralSplines
-from baselines.spsr import ScreenedPoisson
+from benchmarks.methods import build
 from benchmarks.provenance import provenance
 from benchmarks.runner import list_cases
 from data_gen.inputs import InputSpec, shape_input
 from data_gen.shapefiles import load_shape
-from nkf.extraction import ExtractionConfig, extract_mesh
-from nkf.kernels import neural_spline_kernel
-from nkf.learned import LearnedMethod, LearnedMethodConfig
-from nkf.model import NeuralKernelField, NKFConfig
-from nkf.solve import ridge_solve_differentiable
+from nkf.extraction import ExtractionConfig
 
-PAPER_MS = {"encoder": 12.9, "solve": 35.0, "evaluation": 637.0}
+PAPER_MS = {"encoder": 12.9, "solve": 35.0, "evaluation": 637.0, "total": 685.0}
+METHODS = ("nkf", "ns", "spsr")
 
 
-@torch.no_grad()
-def nkf_stages(model: NeuralKernelField, points: np.ndarray, normals: np.ndarray,
-               extraction: ExtractionConfig) -> dict[str, float]:
-    p = torch.as_tensor(points, dtype=torch.float32)
-    n = torch.as_tensor(normals, dtype=torch.float32)
-    t0 = time.perf_counter()
-    grid = model.backbone.grid_features(p, n)
-    t1 = time.perf_counter()
-    eps = model.config.epsilon
-    centres = torch.cat([p + eps * n, p - eps * n])
-    targets = torch.cat([p.new_full((len(p),), eps), p.new_full((len(p),), -eps)])
-    lifted = model.lift(grid, centres)
-    alpha = ridge_solve_differentiable(neural_spline_kernel(lifted, lifted), targets, model.config.regularization)
-    t2 = time.perf_counter()
-
-    def field(q):
-        q = torch.as_tensor(q)
-        return torch.cat([neural_spline_kernel(model.lift(grid, q[i : i + 4096]), lifted) @ alpha
-                          for i in range(0, len(q), 4096)]).numpy()
-
-    out = extract_mesh(field, extraction, hint_points=points)
-    return {"encoder": t1 - t0, "solve": t2 - t1, "evaluation": out.seconds_evaluation,
-            "marching_cubes": out.seconds_marching_cubes, "evaluations": out.evaluations}
+def time_one(runner, points: np.ndarray, normals: np.ndarray, extraction: ExtractionConfig) -> dict[str, float]:
+    start = time.perf_counter()
+    result = runner.reconstruct(points, normals, extraction)
+    row = {"total": time.perf_counter() - start}
+    row.update({k: v for k, v in result.timings.items() if k != "fit" or "encoder" not in result.timings})
+    row["evaluations"] = float(result.info.get("evaluations", 0))
+    return row
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--checkpoint", default="checkpoints/nkf.pt")
     parser.add_argument("--dataset", type=Path, default=Path("data/smoke"))
-    parser.add_argument("--shapes", type=int, default=3)
+    parser.add_argument("--shapes", type=int, default=8)
     parser.add_argument("--resolution", type=int, default=128)
+    parser.add_argument("--points", type=int, default=1000)
     args = parser.parse_args()
     print(f"device: {provenance()['device']}")
-    method = LearnedMethod("nkf", NeuralKernelField, NKFConfig, LearnedMethodConfig(args.checkpoint))
     extraction = ExtractionConfig(resolution=args.resolution)
-    rows = {"nkf": [], "ns": [], "spsr": []}
-    cases = [c for c in list_cases(args.dataset, "test") if c.shape_id.endswith("00000")][: args.shapes]
-    for case in cases:
+    runners = {name: build(name)[0] for name in METHODS}
+    cases = list_cases(args.dataset, "test")
+    # one shape per category first, so that a few shapes still span the categories
+    cases = sorted(cases, key=lambda c: (c.shape_id, c.category))[: args.shapes + 1]
+    rows: dict[str, list[dict[str, float]]] = {name: [] for name in METHODS}
+    for i, case in enumerate(cases):
         shape = load_shape(case.path)
-        cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, InputSpec(n_points=1000))
-        rows["nkf"].append(nkf_stages(method.model, cloud.points, cloud.normals, extraction))
-        rows["ns"].append(NeuralSplines().reconstruct(cloud.points, cloud.normals, extraction).timings)
-        rows["spsr"].append(ScreenedPoisson().reconstruct(cloud.points, cloud.normals, extraction).timings)
-        print(f"{case.name}: " + "; ".join(f"{m} " + ", ".join(f"{k} {v:.3f}" for k, v in r[-1].items()
-                                                                 if k != "evaluations") for m, r in rows.items()))
-    print(f"\nmean over {len(cases)} shapes, 1k points, {args.resolution}^3 coarse-to-fine (ms):")
+        cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, InputSpec(n_points=args.points))
+        for name, runner in runners.items():
+            row = time_one(runner, cloud.points, cloud.normals, extraction)
+            if i:  # the first object is the warm-up
+                rows[name].append(row)
+        if i:
+            print(f"{case.name}: " + "; ".join(f"{m} {r[-1]['total']:.3f} s" for m, r in rows.items()))
+    n = len(cases) - 1
+    print(f"\nmedian over {n} shapes, {args.points} points, {args.resolution}^3 coarse-to-fine (ms):")
+    medians = {}
     for name, stage_rows in rows.items():
-        keys = [k for k in stage_rows[0] if k != "evaluations"]
-        cells = ", ".join(f"{k} {1000 * np.mean([r[k] for r in stage_rows]):.0f}" for k in keys)
-        extra = (f", {np.mean([r['evaluations'] for r in stage_rows]):.0f} evaluations"
-                 if "evaluations" in stage_rows[0] else "")
-        print(f"  {name:5s} {cells}{extra}")
+        keys = [k for k in stage_rows[0] if k not in ("evaluations", "total")]
+        medians[name] = {k: float(np.median([r[k] for r in stage_rows])) for k in [*keys, "total", "evaluations"]}
+        cells = ", ".join(f"{k} {1000 * medians[name][k]:.0f}" for k in keys)
+        extra = f", {medians[name]['evaluations']:.0f} evaluations" if medians[name]["evaluations"] else ""
+        print(f"  {name:5s} total {1000 * medians[name]['total']:6.0f}   ({cells}{extra})")
+    total = {name: m["total"] for name, m in medians.items()}
+    print(f"  ratios (same run): NKF / SPSR {total['nkf'] / total['spsr']:.2f}, NKF / NS {total['nkf'] / total['ns']:.2f}")
     print("  paper (NKF, GV100, dense 2.1M points): " + ", ".join(f"{k} {v:.1f}" for k, v in PAPER_MS.items()))
 
 

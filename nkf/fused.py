@@ -85,6 +85,8 @@ _SIGNATURES = {
     "nsk_gram_f64": ("p", "p", "p", "i", "i", "i"),
     "nsk_grad_f32": ("p", "p", "i", "i", "i"),
     "nsk_grad_f64": ("p", "p", "i", "i", "i"),
+    "nsk_factors_f32": ("p", "p", "i", "i", "i"),
+    "nsk_factors_f64": ("p", "p", "i", "i", "i"),
 }
 
 
@@ -159,6 +161,15 @@ def grad_(c: torch.Tensor, g: torch.Tensor) -> None:
     lib = library()
     fn = lib.nsk_grad_f32 if c.dtype == torch.float32 else lib.nsk_grad_f64
     _split(lambda i0, i1: fn(_ptr(c), _ptr(g), c.shape[1], i0, i1), c.shape[0])
+
+
+def factors_(c: torch.Tensor) -> torch.Tensor:
+    """In place on inner products ``c`` (n, m): c <- k - c k'; returns k' (n, m)."""
+    lib = library()
+    fn = lib.nsk_factors_f32 if c.dtype == torch.float32 else lib.nsk_factors_f64
+    q = torch.empty_like(c)
+    _split(lambda i0, i1: fn(_ptr(c), _ptr(q), c.shape[1], i0, i1), c.shape[0])
+    return q
 
 
 if __name__ == "__main__":

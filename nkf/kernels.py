@@ -108,6 +108,48 @@ def _fused_backward(x: torch.Tensor, z: torch.Tensor, grad: torch.Tensor, need_x
     return grad_x, grad_z
 
 
+class _KernelMatvec(torch.autograd.Function):
+    """f = K(x~, z~) @ w for homogeneous inputs, never forming K: the training path of NKF's evaluation.
+
+    The gradient of sum(g f) has the rank-one weights g_i w_j, so with p = g a and q = w b:
+        grad_x_i = g_i / pi [ (P q)_i x^_i + (Q (q z^))_i ],   P = k - c k', Q = k'
+        grad_z_j = w_j / pi [ (P^T p)_j z^_j + (Q^T (p x^))_j ],  grad_w = K^T g
+    computed ``_BLOCK`` rows at a time from one matrix product and one fused pass per block.
+    """
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor, z: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(x, z, w)
+        a, b = x.norm(dim=1), z.norm(dim=1)
+        return fused.matvec(x / a[:, None], z / b[:, None], b * w, x.dtype) * (a * (1.0 / math.pi))
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor):
+        x, z, w = ctx.saved_tensors
+        a, b = x.norm(dim=1), z.norm(dim=1)
+        xn, zn = x / a[:, None], z / b[:, None]
+        q = w * b
+        p = grad * a
+        need_x, need_z, need_w = ctx.needs_input_grad
+        grad_x = torch.empty_like(x) if need_x else None
+        pz, px = torch.zeros(len(z), dtype=x.dtype), torch.zeros_like(z)
+        qz = q[:, None] * zn
+        for i in range(0, x.shape[0], _BLOCK):
+            rows = slice(i, i + _BLOCK)
+            c = torch.mm(xn[rows], zn.T)
+            dk = fused.factors_(c)  # c <- k - c k'
+            if need_x:
+                grad_x[rows] = (grad[rows] * (1.0 / math.pi))[:, None] * ((c @ q)[:, None] * xn[rows] + dk @ qz)
+            if need_z:
+                pz += c.T @ p[rows]
+                px += dk.T @ (p[rows, None] * xn[rows])
+        grad_z = (w * (1.0 / math.pi))[:, None] * (pz[:, None] * zn + px) if need_z else None
+        grad_w = None
+        if need_w:  # K^T g = b / pi * sum_i (g_i a_i) k(c_ij), fused
+            grad_w = fused.matvec(zn, xn, p, x.dtype) * (b * (1.0 / math.pi))
+        return grad_x, grad_z, grad_w
+
+
 class _NeuralSplineKernel(torch.autograd.Function):
     """K(x~, z~) for homogeneous inputs, with a clamped analytic backward."""
 
@@ -165,13 +207,16 @@ def kernel_matvec(x: torch.Tensor, z: torch.Tensor, w: torch.Tensor, accumulate:
                   chunk: int = 65_536) -> torch.Tensor:
     """K(x, z) @ w for ``x`` : (n, d), ``z`` : (m, d), ``w`` : (m,); returns (n,) in ``accumulate``.
 
-    Without gradients and with the fused kernel, K is never formed: each entry is
-    made and summed in registers.  Entries are computed in x's dtype, the sum in
-    ``accumulate`` (default x's dtype; float64 with float32 entries is supported).
-    Otherwise (autograd, or no compiler) K is formed ``chunk`` rows at a time.
+    With the fused kernel K is never formed: each entry is made and summed in
+    registers, and the gradient (when one is needed) is built block by block.
+    Entries are computed in x's dtype, the sum in ``accumulate`` (default x's dtype;
+    float64 with float32 entries is supported without gradients).  Otherwise (no
+    compiler) K is formed ``chunk`` rows at a time.
     """
     accumulate = accumulate or x.dtype
     needs_grad = torch.is_grad_enabled() and (x.requires_grad or z.requires_grad or w.requires_grad)
+    if needs_grad and fused.library() is not None and accumulate == x.dtype and len(x):
+        return _KernelMatvec.apply(homogeneous(x), homogeneous(z.to(x.dtype)), w.to(x.dtype))
     if needs_grad or fused.library() is None:
         return torch.cat([(neural_spline_kernel(x[i : i + chunk], z).to(accumulate) @ w.to(accumulate))
                           for i in range(0, len(x), chunk)])

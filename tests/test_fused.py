@@ -69,12 +69,27 @@ def test_matvec_of_one_row_and_one_column():
     torch.testing.assert_close(kernel_matvec(x, z, w), naive_kernel(x, z)[:, 0] * 2.0, rtol=1e-12, atol=0)
 
 
-def test_matvec_with_gradients_takes_the_formed_path_and_agrees():
-    x = cloud(40, 19, 7, torch.float32).requires_grad_(True)
-    z, w = cloud(30, 19, 8, torch.float32), cloud(30, 1, 9, torch.float32)[:, 0]
-    f = kernel_matvec(x, z, w)
-    assert f.requires_grad
-    torch.testing.assert_close(f.detach(), kernel_matvec(x.detach(), z, w), rtol=1e-5, atol=1e-5)
+@pytest.mark.parametrize("dtype,tol", [(torch.float64, 1e-10), (torch.float32, 2e-4)])
+def test_matvec_gradients_match_the_formed_kernel(dtype, tol):
+    x, z = cloud(1100, 19, 7), cloud(300, 19, 8)  # 1100 rows: more than one backward block
+    w, g = cloud(300, 1, 9)[:, 0], cloud(1100, 1, 10)[:, 0]
+    leaves = [t.clone().requires_grad_(True) for t in (x, z, w)]
+    ref = torch.autograd.grad((neural_spline_kernel_reference(leaves[0], leaves[1]) @ leaves[2] * g).sum(), leaves)
+    leaves = [t.to(dtype).requires_grad_(True) for t in (x, z, w)]
+    f = kernel_matvec(*leaves)
+    assert f.requires_grad and f.dtype == dtype
+    torch.testing.assert_close(f.detach().double(), neural_spline_kernel_reference(x, z) @ w,
+                               rtol=tol, atol=tol * 100)
+    for r, o in zip(ref, torch.autograd.grad((f * g.to(dtype)).sum(), leaves)):
+        assert (o.double() - r).abs().max() / r.abs().max() < tol
+
+
+def test_matvec_gradient_for_the_queries_only():
+    x = cloud(50, 19, 11, torch.float32).requires_grad_(True)
+    z, w = cloud(40, 19, 12, torch.float32), cloud(40, 1, 13, torch.float32)[:, 0]
+    (gx,) = torch.autograd.grad(kernel_matvec(x, z, w).sum(), x)
+    (ref,) = torch.autograd.grad((neural_spline_kernel(x, z) @ w).sum(), x)
+    torch.testing.assert_close(gx, ref, rtol=1e-4, atol=1e-4)
 
 
 @pytest.mark.parametrize("d", [3, 19])

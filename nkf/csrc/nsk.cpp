@@ -185,6 +185,23 @@ static inline __attribute__((always_inline)) void grad(T* c, T* g, int64_t m, in
     }
 }
 
+// For inner products c: c[i, j] <- k - c k', q[i, j] <- k' (the factors of dK/dx; see nkf/kernels.py).
+template <typename T>
+static inline __attribute__((always_inline)) void factors(T* c, T* q, int64_t m, int64_t i0, int64_t i1) {
+    for (int64_t i = i0; i < i1; ++i) {
+        T* crow = c + i * m;
+        T* qrow = q + i * m;
+#pragma omp simd
+        for (int64_t j = 0; j < m; ++j) {
+            T k, dk;
+            const T cj = crow[j];
+            entry_grad(cj, k, dk);
+            crow[j] = k - cj * dk;
+            qrow[j] = dk;
+        }
+    }
+}
+
 }  // namespace
 
 #if defined(__x86_64__) && !defined(NSK_NO_CLONES)
@@ -217,6 +234,12 @@ NSK_CLONES void nsk_grad_f32(float* c, float* g, int64_t m, int64_t i0, int64_t 
 NSK_CLONES void nsk_grad_f64(double* c, double* g, int64_t m, int64_t i0, int64_t i1) {
     grad<double>(c, g, m, i0, i1);
 }
-int nsk_version() { return 1; }
+NSK_CLONES void nsk_factors_f32(float* c, float* q, int64_t m, int64_t i0, int64_t i1) {
+    factors<float>(c, q, m, i0, i1);
+}
+NSK_CLONES void nsk_factors_f64(double* c, double* q, int64_t m, int64_t i0, int64_t i1) {
+    factors<double>(c, q, m, i0, i1);
+}
+int nsk_version() { return 2; }
 
 }  // extern "C"
