@@ -61,6 +61,14 @@ def _cholesky(system: torch.Tensor) -> torch.Tensor:
                      f"{JITTER[-1]:g} x mean(diag) added (is the Gram matrix finite and positive semi-definite?)")
 
 
+def _ridged(gram: torch.Tensor, lam: torch.Tensor) -> torch.Tensor:
+    """G + lam I as one new (m, m) matrix (differentiable); ``gram + lam * eye`` made three, and a fresh
+    3000^2 float64 buffer costs ~0.2 s of page faults here."""
+    system = gram.clone()
+    system.diagonal().add_(lam)
+    return system
+
+
 def ridge_solve(gram: torch.Tensor, targets: torch.Tensor, regularization: float) -> torch.Tensor:
     """Solve (G + lambda I) alpha = y for ``gram`` (m, m) SPD and ``targets`` (m,) or (m, k).
 
@@ -69,7 +77,7 @@ def ridge_solve(gram: torch.Tensor, targets: torch.Tensor, regularization: float
     ridge (see JITTER); raises :class:`SolveError` if it still fails.
     """
     lam = regularization * torch.diagonal(gram).mean()
-    system = gram + lam * torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device)
+    system = _ridged(gram, lam)
     factor = _cholesky(system)
     rhs = targets[:, None] if targets.ndim == 1 else targets
     alpha = cholesky_solve(rhs.to(factor.dtype), factor).to(targets.dtype)
@@ -101,5 +109,4 @@ class _CholeskySolve(torch.autograd.Function):
 def ridge_solve_differentiable(gram: torch.Tensor, targets: torch.Tensor, regularization: float) -> torch.Tensor:
     """Differentiable :func:`ridge_solve` for ``gram`` (m, m) and ``targets`` (m,) (implicit gradient)."""
     lam = regularization * torch.diagonal(gram).mean()
-    system = gram + lam * torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device)
-    return _CholeskySolve.apply(system, targets)
+    return _CholeskySolve.apply(_ridged(gram, lam), targets)
