@@ -38,7 +38,12 @@ class Preset:
     dataset: datagen preset of the object/room data; categories: object categories evaluated.
     per_category / rooms: test shapes per category / test rooms (None: the whole split).
     resolution, metric_samples: extraction grid and surface samples of the metric suite.
-    scene_points: input points of the scene experiment (the paper's 10k needs a GPU-sized solve).
+    scene_points: input points of the scene experiment (the paper's 10,000; above 5000 points Neural Splines
+        and NKF inference solve over Nyström centres, nkf.nystrom).
+    scene_train_points: input points the learned scene models are trained with (default: scene_points).
+        NKF training keeps the dense differentiable solve, whose Gram over 2 x 10,000 centres (1.6 GB, an
+        O(n^3) factorisation per step) is beyond a CPU budget, so `quick` trains at 2000 points and
+        tests at 10,000.
     steps, batch_shapes, lr: training budget per model name; val_every: validation cadence.
     densities: input sizes of the Fig. 9 sweep; density_models: the models (of FIG9_MODELS) also retrained at
         each density (every one of FIG9_MODELS is evaluated at every density with its 1k weights).
@@ -72,6 +77,7 @@ class Preset:
     data_config: DatasetConfig | None = None
     finetune_steps: dict[str, int] | None = None
     ablation_steps: int | None = None
+    scene_train_points: int | None = None
 
 
 PRESETS: dict[str, Preset] = {
@@ -85,7 +91,7 @@ PRESETS: dict[str, Preset] = {
         shipped=True, finetune_steps={"nkf": 2, "conv_onet": 2, "conv_onet_pm": 2, "onet": 2}),
     "quick": Preset(
         name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=3, rooms=5,
-        resolution=128, metric_samples=100_000, scene_points=2000,
+        resolution=128, metric_samples=100_000, scene_points=10_000, scene_train_points=2000,
         steps={"nkf": 500, "conv_onet": 800, "conv_onet_pm": 800, "onet": 1500},
         batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16},
         lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=50,
@@ -217,15 +223,17 @@ def table3(p: Preset) -> Experiment:
 def table4(p: Preset) -> Experiment:
     room = (ROOM_CATEGORY,)
     n = p.scene_points
+    t = p.scene_train_points or n
     entries = (
-        _learned("conv_onet_walls", "conv_onet", ModelJob("conv_onet", categories=room, n_points=n)),
-        _learned("conv_onet_no_walls", "conv_onet", ModelJob("conv_onet", categories=room, n_points=n, walls="none")),
+        _learned("conv_onet_walls", "conv_onet", ModelJob("conv_onet", categories=room, n_points=t)),
+        _learned("conv_onet_no_walls", "conv_onet", ModelJob("conv_onet", categories=room, n_points=t, walls="none")),
         Entry("spsr", "spsr"),
-        Entry("ns", "ns", overrides=(("max_points", max(5000, n)),)),
-        _learned("nkf", "nkf", ModelJob("nkf", categories=room, n_points=n, walls="none")),
+        Entry("ns", "ns"),
+        _learned("nkf", "nkf", ModelJob("nkf", categories=room, n_points=t, walls="none")),
     )
-    return Experiment("table4", f"Scenes: synthetic rooms, {n} input points", (
-        Setting("table4/rooms", InputSpec(n), room, entries, p.rooms, {"points": n}),))
+    trained = "" if t == n else f" (learned models trained at {t})"
+    return Experiment("table4", f"Scenes: synthetic rooms, {n} input points{trained}", (
+        Setting("table4/rooms", InputSpec(n), room, entries, p.rooms, {"points": n, "train_points": t}),))
 
 
 def table5(p: Preset) -> Experiment:

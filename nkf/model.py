@@ -13,6 +13,12 @@ and f(x) = sum_j w_j alpha_j K(x, x_j), i.e. the ridge fit of W f(X') to W y.
 
 A small initial feature scale (s = 0.05) makes an untrained NKF behave like
 Neural Splines on the same centres; with s = 0 it is exactly that fit.
+
+Inference on large clouds (``field`` without gradients, more than
+``InferenceSolver.dense_max_centres`` centres) solves the same ridge regression
+over Nyström centres [x : s phi(x)] of x_k +/- eps n_k for a subset of the points
+(nkf.nystrom: the kernel is the same function of the lifted rows); training and
+smaller clouds use the dense differentiable solve.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from torch import nn
 from nkf.backbone import Backbone, BackboneConfig, interpolate
 from nkf.constraints import offset_constraints
 from nkf.kernels import kernel_matvec, neural_spline_kernel
+from nkf.nystrom import NystromConfig, centre_points, group_centres, nystrom_ridge
 from nkf.solve import ridge_solve_differentiable
 
 
@@ -52,6 +59,26 @@ class NKFConfig:
 
 
 @dataclass(frozen=True)
+class InferenceSolver:
+    """How ``field`` solves a cloud at inference.
+
+    Kept out of NKFConfig on purpose: checkpoints store NKFConfig and the shipped weights are
+    matched to experiment jobs by it, while this changes no weight.
+
+    dense_max_centres: the dense float32 solve is used up to this many centres (2 per input point:
+        10,000 centres = 5000 points, a 400 MB Gram); Nyström above.  Dense at 10,000 points (20,000
+        centres) took 200 s to a 256^3 room mesh and 18 GB peak RSS (its float32 Cholesky failed and the
+        float64 retry doubled the matrices).
+    nystrom: the Nyström solve (centres count whole, two per selected point).  On that room with the
+        shipped weights, 8000 centres gave IoU 0.772 against the dense 0.776 in 37 s and 1.8 GB;
+        4000 gave 0.720 in 17 s.
+    """
+
+    dense_max_centres: int = 10_000
+    nystrom: NystromConfig = NystromConfig(centres=8000)
+
+
+@dataclass(frozen=True)
 class TrainOutputs:
     """What the trainer needs from any learned model for one shape.
 
@@ -68,21 +95,24 @@ class FittedField:
     """The solved field of one input: centres' features and coefficients.
 
     grid: (1, d, M, M, M) feature grid; centres: (m, 3); lifted: (m, 3 + d) = [x : s phi(x)];
-    coefficients: (m,) = w * alpha (w = 1 unweighted).
+    coefficients: (m,) = w * alpha (w = 1 unweighted); accumulate: dtype of the sums over centres
+    at evaluation (None: the lifted rows' dtype; the Nyström fit sums in float64).
     """
 
     grid: torch.Tensor
     centres: torch.Tensor
     lifted: torch.Tensor
     coefficients: torch.Tensor
+    accumulate: torch.dtype | None = None
 
 
 class NeuralKernelField(nn.Module):
     """phi + kernel ridge regression; ``fit`` solves for one cloud, ``evaluate`` queries the field."""
 
-    def __init__(self, config: NKFConfig = NKFConfig()) -> None:
+    def __init__(self, config: NKFConfig = NKFConfig(), solver: InferenceSolver = InferenceSolver()) -> None:
         super().__init__()
         self.config = config
+        self.solver = solver
         self.backbone = Backbone(config.backbone)
         self.log_scale = nn.Parameter(torch.tensor(float(torch.log(torch.tensor(config.feature_scale)))))
         d = config.backbone.features
@@ -119,10 +149,42 @@ class NeuralKernelField(nn.Module):
         self.last_timings = {"encoder": encoded - start, "solve": time.perf_counter() - encoded}
         return FittedField(grid, centres, lifted, coefficients)
 
+    def fit_nystrom(self, points: torch.Tensor, normals: torch.Tensor) -> FittedField:
+        """The ridge regression of ``fit`` over Nyström centres, for inference (no gradients).
+
+        ``points``, ``normals`` : (n, 3).  The constraints are all of X+ and X- (2n), lifted
+        as in ``fit``; the centres are the lifted x_k +/- eps n_k of solver.nystrom.centres / 2
+        selected points; kernel entries in the model's dtype, sums in float64.  The weighted
+        variant minimises ||W (K_NM beta - y)||^2 + lambda beta^T K_MM beta, which with M = N is
+        eq. 13.  Sets ``last_timings`` as ``fit`` does, and ``last_solve`` (centres, CG steps).
+        """
+        config = self.solver.nystrom
+        start = time.perf_counter()
+        with torch.no_grad():
+            grid = self.backbone.grid_features(points, normals)
+            encoded = time.perf_counter()
+            constraints = offset_constraints(points, normals, self.config.epsilon, include_surface=False)
+            lifted = self.lift(grid, constraints.points)
+            selected = centre_points(points.detach().cpu().double().numpy(), config, 2)
+            rows = torch.as_tensor(group_centres(selected, len(points), 2), device=points.device)
+            weights = None
+            if self.weight_net is not None:  # the weights of ``fit``
+                weights = nn.functional.softplus(self.weight_net(interpolate(grid, constraints.points))[:, 0]) \
+                    / 0.6931471805599453
+            fit = nystrom_ridge(lifted.cpu(), constraints.targets.cpu(), lifted[rows].cpu(),
+                                self.config.regularization, config, weights=None if weights is None else weights.cpu(),
+                                entries=lifted.dtype)
+        self.last_timings = {"encoder": encoded - start, "solve": time.perf_counter() - encoded}
+        self.last_solve = {"solver": "nystrom", "centres": len(rows), "cg_iterations": fit.iterations,
+                           "cg_residual": fit.residual}
+        return FittedField(grid, constraints.points[rows], lifted[rows],
+                           fit.coefficients.to(device=lifted.device), accumulate=torch.float64)
+
     def evaluate(self, fitted: FittedField, queries: torch.Tensor) -> torch.Tensor:
         """f at ``queries`` (q, 3) -> (q,); differentiable, in blocks of ``eval_chunk``."""
         out = [kernel_matvec(self.lift(fitted.grid, queries[i : i + self.config.eval_chunk]), fitted.lifted,
-                             fitted.coefficients) for i in range(0, len(queries), self.config.eval_chunk)]
+                             fitted.coefficients, fitted.accumulate)
+               for i in range(0, len(queries), self.config.eval_chunk)]
         return torch.cat(out)
 
     def logits(self, f: torch.Tensor) -> torch.Tensor:
@@ -137,7 +199,15 @@ class NeuralKernelField(nn.Module):
         return TrainOutputs(self.logits(f[: len(volume)]), f[len(volume):] / self.config.epsilon)
 
     def field(self, points: torch.Tensor, normals: torch.Tensor):
-        """The implicit f (negative inside) of one cloud, as a function of queries (q, 3) -> (q,)."""
-        fitted = self.fit(points, normals)
+        """The implicit f (negative inside) of one cloud, as a function of queries (q, 3) -> (q,).
+
+        Without gradients and above ``solver.dense_max_centres`` centres the fit is Nyström's
+        (``fit_nystrom``); otherwise the dense ``fit``.
+        """
+        if not torch.is_grad_enabled() and 2 * len(points) > self.solver.dense_max_centres:
+            fitted = self.fit_nystrom(points, normals)
+        else:
+            fitted = self.fit(points, normals)
+            self.last_solve = {"solver": "dense", "centres": len(fitted.centres)}
         return lambda queries: self.evaluate(fitted, queries)
 
