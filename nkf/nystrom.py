@@ -25,7 +25,20 @@ float64, a little jitter) and A^T A = (N / M) T T^T + lambda I,
     H ~ T^T A^T A T,     P = T^-1 A^-1,     P^T H P ~ I,
 
 and CG runs on P^T H P gamma = P^T K_NM^T y, beta = P gamma.  The M x M work is
-O(M^3) once (two Cholesky factorisations and T T^T) and O(M^2) per iteration.
+O(M^3) once (two Cholesky factorisations and T T^T) and O(M^2) per iteration;
+memory is about 24 M^2 bytes at its peak (M = 10,000: 2.4 GB).
+
+Choices, measured on 5000-point smoke shapes against the dense solve (see
+benchmarks/bench_large.py): centres in pairs x +/- eps n of selected input points
+fitted better per centre than triples (x too) or a random subset of the
+constraints; farthest-point selection of those points fitted the constraints
+best and converged fastest (voxel and random within 0.007 IoU of it); lambda
+itself mattered little (1e-8 to 1e-5 relative gave the same IoU to 0.003) and is
+kept equal to the dense one.  The preconditioned residual reaches 1e-4 in 10 to
+30 steps, and meshes stopped changing below 1e-3.  Float32 products make the
+operator SPD only to rounding, so CG keeps its best iterate and stops when
+definiteness is lost or the residual diverges (seen at 60 % of 10,000 points
+as centres in NKF's lifted space).
 """
 
 from __future__ import annotations
@@ -54,8 +67,8 @@ class NystromError(RuntimeError):
 class NystromConfig:
     """How to solve a kernel ridge regression over Nyström centres.
 
-    centres: M, the number of centres (groups of constraints, see :func:`group_centres`, count
-             whole: for Neural Splines one input point gives three centres, x and x +/- eps n).
+    centres: M, the number of centres, counted whole: callers make them in groups per selected
+             input point (Neural Splines and NKF: two, x +/- eps n; see :meth:`points_for`).
     selection: how the input points behind the centres are picked: 'voxel' (one point per cell
              of a grid sized to give about M cells: even spacing over the surface), 'random'
              (uniform without replacement) or 'farthest' (farthest-point sampling, O(n M)).
@@ -103,7 +116,7 @@ class NystromFit:
     seconds: dict[str, float]
 
 
-def select_points(points: np.ndarray, count: int, selection: str = "voxel", seed: int = 0) -> np.ndarray:
+def select_points(points: np.ndarray, count: int, selection: str = "farthest", seed: int = 0) -> np.ndarray:
     """Indices (k,) into ``points`` : (n, 3) of about ``count`` points spread over the cloud, sorted.
 
     All n when ``count`` >= n.  'voxel' returns at most ``count`` (usually within a few per cent of it).
@@ -120,6 +133,7 @@ def select_points(points: np.ndarray, count: int, selection: str = "voxel", seed
 
 
 def _farthest(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Greedy farthest-point sampling from a random first point: ``count`` passes over the n points."""
     p = np.asarray(points, dtype=np.float64)
     chosen = np.empty(count, dtype=np.int64)
     chosen[0] = rng.integers(len(p))
