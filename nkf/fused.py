@@ -34,13 +34,16 @@ SOURCE_DIR = Path(__file__).with_name("csrc")
 SOURCES = ("nsk.cpp", "coefficients.h")
 # -ffast-math: reassociation (vectorised sums) and, with -mrecip, a Newton-refined reciprocal
 # square root in place of vsqrtps; the inputs are finite by construction (normalised vectors).
-FLAGS = ("-O3", "-std=c++17", "-shared", "-fPIC", "-fopenmp-simd", "-ffast-math", "-mrecip=vec-sqrt",
+# Compile only: linked with -ffast-math, the library would bring crtfastmath.o, which switches the
+# whole process to flush-to-zero when it is loaded; the link step below has no math flags.
+FLAGS = ("-O3", "-std=c++17", "-fPIC", "-fopenmp-simd", "-ffast-math", "-mrecip=vec-sqrt",
          "-mprefer-vector-width=512")
+LINK = ("-shared",)
 _ROWS = 8  # the C++ row block: thread ranges start at multiples of it
 
 
 def _digest() -> str:
-    h = hashlib.sha256(" ".join(FLAGS).encode())
+    h = hashlib.sha256(" ".join(FLAGS + LINK).encode())
     for name in SOURCES:
         h.update((SOURCE_DIR / name).read_bytes())
     return h.hexdigest()[:12]
@@ -65,11 +68,12 @@ def build() -> Path:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
-                partial = Path(tmp) / path.name
-                result = subprocess.run([compiler, *FLAGS, str(SOURCE_DIR / "nsk.cpp"), "-o", str(partial)],
-                                        capture_output=True, text=True)
-                if result.returncode != 0:
-                    raise RuntimeError(" ".join(result.stderr.split())[:300] or f"{compiler} failed")
+                partial, obj = Path(tmp) / path.name, Path(tmp) / "nsk.o"
+                for command in ([compiler, *FLAGS, "-c", str(SOURCE_DIR / "nsk.cpp"), "-o", str(obj)],
+                                [compiler, *LINK, str(obj), "-o", str(partial)]):
+                    result = subprocess.run(command, capture_output=True, text=True)
+                    if result.returncode != 0:
+                        raise RuntimeError(" ".join(result.stderr.split())[:300] or f"{compiler} failed")
                 os.replace(partial, path)  # atomic: a concurrent build or a kill never leaves half a library
             return path
         except OSError as exc:

@@ -33,6 +33,13 @@ def test_a_machine_with_a_compiler_gets_the_fused_kernel():
     assert out.stdout.strip() == "True" and "unavailable" not in out.stderr
 
 
+def test_loading_the_library_leaves_subnormals_alone():
+    # a library linked with -ffast-math switches the process to flush-to-zero when loaded
+    code = "from nkf import fused; import numpy as np; fused.library(); print(np.float64(5e-324) > 0)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "True"
+
+
 @pytest.mark.parametrize("d", [3, 19, 70])  # 70: rows wider than the C++ row buffer
 def test_float32_and_float64_entries_match_the_reference(d):
     x, z = cloud(21, d, 0), cloud(300, d, 1)  # 21 rows: a short row block; 300: a partial column tile
