@@ -9,7 +9,7 @@ DATA   ?= data/smoke
 
 .PHONY: demo test install clean browser
 
-$(STAMP): pyproject.toml constraints.txt nkf/csrc/nsk.cpp nkf/csrc/coefficients.h
+$(STAMP): pyproject.toml constraints.txt $(wildcard nkf/csrc/*.cpp nkf/csrc/*.h)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[test]'
 	@# the fused C++ kernel (nkf/csrc); without a compiler the methods fall back to torch, with a notice

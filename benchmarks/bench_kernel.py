@@ -7,7 +7,8 @@ Prints G kernel entries per second (queries x centres / seconds, best of
 
 - fused   ``kernel_matvec(q, c, alpha)``: the extraction hot path, K never formed;
 - torch   the same product through the plain torch kernel (today's fallback);
-- gemm    a bare float32 matrix product q @ c^T of the same shape (d + 1 columns);
+- gemm    a bare float32 matrix product q @ c^T of the same shape (d + 1 columns), into a
+          preallocated output (a fresh 0.5 GB result would time page faults, not arithmetic);
 - sin     one ``torch.sin`` pass over as many entries (in place, 2^20-entry blocks);
 - fwd+bwd the training path: K(q, c) @ alpha formed in blocks, then the gradient
           with respect to q, c and alpha, fused and torch.
@@ -73,6 +74,7 @@ def main() -> None:
     hq = torch.cat([q, torch.ones(len(q), 1)], dim=1)
     hc = torch.cat([c, torch.ones(len(c), 1)], dim=1)
     block = torch.empty(1 << 20)
+    product = torch.empty(len(hq), len(hc))
 
     def sin_pass():
         for _ in range(0, entries, len(block)):
@@ -81,7 +83,7 @@ def main() -> None:
     rows = {
         "fused": best_seconds(lambda: kernel_matvec(q, c, alpha), args.repeats),
         "torch": best_seconds(torch_only(lambda: kernel_matvec(q, c, alpha, chunk=1024)), max(1, args.repeats // 2)),
-        "gemm": best_seconds(lambda: hq @ hc.T, args.repeats),
+        "gemm": best_seconds(lambda: torch.mm(hq, hc.T, out=product), args.repeats),
         "sin": best_seconds(sin_pass, args.repeats),
     }
     rate = {name: entries / seconds / 1e9 for name, seconds in rows.items()}

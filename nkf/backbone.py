@@ -13,6 +13,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from data_gen.frame import BOX_HALF
+from nkf import fused
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,8 @@ class UNet3D(nn.Module):
         for i in reversed(range(len(self.up))):
             x = F.interpolate(x, scale_factor=2, mode="trilinear", align_corners=False)
             x = self.up[i](torch.cat([x, skips[i]], dim=1))
-        return self.out(x).contiguous()
+        # on CPU the grid stays channels-last: trilinear lookups then read a point's d features together
+        return self.out(x) if x.device.type == "cpu" else self.out(x).contiguous()
 
 
 class Backbone(nn.Module):
@@ -156,7 +158,15 @@ class Backbone(nn.Module):
 
 
 def interpolate(grid: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
-    """Trilinear features of ``grid`` (1, d, M, M, M) at ``points`` (n, 3) -> (n, d)."""
+    """Trilinear features of ``grid`` (1, d, M, M, M) at ``points`` (n, 3) -> (n, d).
+
+    Without gradients, a float32 CPU grid goes through the C++ loop of nkf/fused.py (the same
+    interpolation, about 20x faster than grid_sample's 3D path); otherwise grid_sample.
+    """
+    needs_grad = torch.is_grad_enabled() and (grid.requires_grad or points.requires_grad)
+    if (not needs_grad and grid.dtype == torch.float32 and grid.device.type == "cpu"
+            and points.device.type == "cpu" and fused.library() is not None):
+        return fused.trilinear(grid, points, BOX_HALF)
     # grid_sample indexes (W, H, D) = (z, y, x) and maps [-1, 1] to the outer cell edges
     coords = (points / BOX_HALF).flip(-1).reshape(1, -1, 1, 1, 3).to(grid.dtype)
     sampled = F.grid_sample(grid, coords, mode="bilinear", padding_mode="border", align_corners=False)

@@ -310,6 +310,29 @@ def _surface_box(values: np.ndarray) -> tuple[slice, ...]:
     return tuple(box)
 
 
+def _crossing_corner_mask(values: np.ndarray) -> np.ndarray:
+    """(k, l, m) bool: the corners of every cell of ``values`` (k, l, m) with corners on both sides of 0.
+
+    skimage's marching cubes skips a cell unless its corners are in the mask, so with this mask
+    it visits only the cells that make triangles: the same mesh, in a fraction of the time.  A
+    corner at exactly 0 counts on both sides, as in ``_surface_box``.
+    """
+    def cell_view(array: np.ndarray, offset) -> np.ndarray:
+        return array[tuple(slice(o, o + n - 1) for o, n in zip(offset, values.shape))]
+
+    shape = tuple(n - 1 for n in values.shape)
+    le, ge = values <= 0, values >= 0
+    below, above = np.zeros(shape, bool), np.zeros(shape, bool)
+    for offset in _OFFSETS:
+        below |= cell_view(le, offset)
+        above |= cell_view(ge, offset)
+    crossing = below & above
+    mask = np.zeros(values.shape, bool)
+    for offset in _OFFSETS:
+        cell_view(mask, offset)[...] |= crossing
+    return mask
+
+
 def mesh_from_grid(values: np.ndarray, resolution: int) -> trimesh.Trimesh:
     """Marching cubes on a (r+1)^3 grid of f over the box; an empty mesh if f never changes sign.
 
@@ -325,7 +348,11 @@ def mesh_from_grid(values: np.ndarray, resolution: int) -> trimesh.Trimesh:
         return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
     step = 2 * BOX_HALF / resolution
     box = _surface_box(values)
+    cropped = values[box]
     # skimage's default ("descent") orients faces outward for a field that is lower inside
-    verts, faces, _, _ = measure.marching_cubes(values[box], level=0.0, spacing=(step,) * 3)
+    verts, faces, _, _ = measure.marching_cubes(cropped, level=0.0, spacing=(step,) * 3,
+                                                mask=_crossing_corner_mask(cropped))
     origin = np.array([s.start for s in box]) * step - BOX_HALF
-    return trimesh.Trimesh(vertices=verts + origin, faces=faces, process=True)
+    # vertices lie inside distinct grid edges, so they are distinct unless f is exactly 0 at a grid
+    # point; only then is trimesh's vertex merge (a hash of every vertex) needed
+    return trimesh.Trimesh(vertices=verts + origin, faces=faces, process=bool((cropped == 0).any()))

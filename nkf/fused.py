@@ -1,4 +1,4 @@
-"""The fused Neural Spline kernel (nkf/csrc/nsk.cpp): build, load, and split work between threads.
+"""The fused Neural Spline kernel (nkf/csrc/nsk.cpp) and trilinear features (trilinear.cpp): build, load, split work.
 
     python -m nkf.fused            # build the library now (``make install`` does), print where it is
 
@@ -31,7 +31,8 @@ from pathlib import Path
 import torch
 
 SOURCE_DIR = Path(__file__).with_name("csrc")
-SOURCES = ("nsk.cpp", "coefficients.h")
+SOURCES = ("nsk.cpp", "trilinear.cpp", "coefficients.h", "clones.h")
+UNITS = ("nsk.cpp", "trilinear.cpp")  # compiled, then linked into one library
 # -ffast-math: reassociation (vectorised sums) and, with -mrecip, a Newton-refined reciprocal
 # square root in place of vsqrtps; the inputs are finite by construction (normalised vectors).
 # Compile only: linked with -ffast-math, the library would bring crtfastmath.o, which switches the
@@ -68,9 +69,11 @@ def build() -> Path:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
-                partial, obj = Path(tmp) / path.name, Path(tmp) / "nsk.o"
-                for command in ([compiler, *FLAGS, "-c", str(SOURCE_DIR / "nsk.cpp"), "-o", str(obj)],
-                                [compiler, *LINK, str(obj), "-o", str(partial)]):
+                partial = Path(tmp) / path.name
+                objects = [str(Path(tmp) / f"{Path(unit).stem}.o") for unit in UNITS]
+                commands = [[compiler, *FLAGS, "-c", str(SOURCE_DIR / unit), "-o", obj]
+                            for unit, obj in zip(UNITS, objects)]
+                for command in [*commands, [compiler, *LINK, *objects, "-o", str(partial)]]:
                     result = subprocess.run(command, capture_output=True, text=True)
                     if result.returncode != 0:
                         raise RuntimeError(" ".join(result.stderr.split())[:300] or f"{compiler} failed")
@@ -91,6 +94,7 @@ _SIGNATURES = {
     "nsk_grad_f64": ("p", "p", "i", "i", "i"),
     "nsk_factors_f32": ("p", "p", "i", "i", "i"),
     "nsk_factors_f64": ("p", "p", "i", "i", "i"),
+    "nsk_trilinear_f32": ("p", "i", "i", "f", "p", "i", "i", "p"),
 }
 
 
@@ -105,7 +109,7 @@ def library() -> ctypes.CDLL | None:
         print(f"nkf: fused kernel unavailable, using the slower torch kernel ({' '.join(str(exc).split())})",
               file=sys.stderr)
         return None
-    types = {"p": ctypes.c_void_p, "i": ctypes.c_int64}
+    types = {"p": ctypes.c_void_p, "i": ctypes.c_int64, "f": ctypes.c_float}
     for name, args in _SIGNATURES.items():
         getattr(lib, name).argtypes = [types[a] for a in args]
         getattr(lib, name).restype = None
@@ -124,7 +128,9 @@ def _split(fn, rows: int, *args) -> None:
         fn(*args, 0, rows)
         return
     step = -(-rows // threads // _ROWS) * _ROWS
-    futures = [_pool(threads).submit(fn, *args, i, min(i + step, rows)) for i in range(0, rows, step)]
+    # the calling thread takes the first range itself: one hand-off fewer per call
+    futures = [_pool(threads - 1).submit(fn, *args, i, min(i + step, rows)) for i in range(step, rows, step)]
+    fn(*args, 0, min(step, rows))
     for future in futures:
         future.result()
 
@@ -174,6 +180,21 @@ def factors_(c: torch.Tensor) -> torch.Tensor:
     q = torch.empty_like(c)
     _split(lambda i0, i1: fn(_ptr(c), _ptr(q), c.shape[1], i0, i1), c.shape[0])
     return q
+
+
+def trilinear(grid: torch.Tensor, points: torch.Tensor, half: float) -> torch.Tensor:
+    """Features of a float32 ``grid`` (1, d, M, M, M) over [-half, half]^3 at ``points`` (n, 3) -> (n, d).
+
+    grid_sample's trilinear with align_corners=False and border padding; no gradients.
+    """
+    lib = library()
+    d, m = grid.shape[1], grid.shape[2]
+    table = grid[0].permute(1, 2, 3, 0).contiguous()  # a view when the grid is channels-last already
+    points = points.to(torch.float32).contiguous()
+    out = torch.empty(len(points), d)
+    _split(lambda i0, i1: lib.nsk_trilinear_f32(_ptr(table), m, d, half, _ptr(points), i0, i1, _ptr(out)),
+           len(points))
+    return out
 
 
 if __name__ == "__main__":

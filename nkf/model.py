@@ -181,7 +181,15 @@ class NeuralKernelField(nn.Module):
                            fit.coefficients.to(device=lifted.device), accumulate=torch.float64)
 
     def evaluate(self, fitted: FittedField, queries: torch.Tensor) -> torch.Tensor:
-        """f at ``queries`` (q, 3) -> (q,); differentiable, in blocks of ``eval_chunk``."""
+        """f at ``queries`` (q, 3) -> (q,); differentiable, in blocks of ``eval_chunk``.
+
+        Without gradients all queries go in one call (the fused kernel splits them between
+        threads; fewer, larger calls spend less on hand-offs), K formed ``eval_chunk`` rows at a
+        time only on the torch fallback.
+        """
+        if not torch.is_grad_enabled():
+            return kernel_matvec(self.lift(fitted.grid, queries), fitted.lifted, fitted.coefficients,
+                                 fitted.accumulate, chunk=self.config.eval_chunk)
         out = [kernel_matvec(self.lift(fitted.grid, queries[i : i + self.config.eval_chunk]), fitted.lifted,
                              fitted.coefficients, fitted.accumulate)
                for i in range(0, len(queries), self.config.eval_chunk)]

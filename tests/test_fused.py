@@ -168,3 +168,37 @@ def test_without_a_compiler_the_torch_path_runs_with_one_notice(tmp_path):
     assert out.stdout.strip() == "True"
     notices = [line for line in out.stderr.splitlines() if "fused kernel unavailable" in line]
     assert len(notices) == 1 and "compiler" in notices[0]
+
+
+def _grid_sample_features(grid, points, half):
+    coords = (points / half).flip(-1).reshape(1, -1, 1, 1, 3)
+    sampled = torch.nn.functional.grid_sample(grid, coords, mode="bilinear", padding_mode="border",
+                                              align_corners=False)
+    return sampled.reshape(grid.shape[1], -1).T
+
+
+@pytest.mark.parametrize("layout", [torch.contiguous_format, torch.channels_last_3d])
+def test_trilinear_matches_grid_sample_inside_and_beyond_the_box(layout):
+    g = torch.Generator().manual_seed(3)
+    grid = torch.randn(1, 5, 7, 7, 7, generator=g).contiguous(memory_format=layout)
+    # inside, on cell centres and edges, and up to 30% beyond the box (border padding)
+    points = (torch.rand(3001, 3, generator=g) * 2 - 1) * 0.55 * 1.3
+    points[:7] = torch.tensor([[0.0, 0.0, 0.0], [0.55, 0.55, 0.55], [-0.55, -0.55, -0.55], [0.55, -0.55, 0.0],
+                               [-0.55 + 0.55 / 7, 0.0, 0.1], [1.0, -1.0, 0.3], [-0.2, 0.55 / 7 * 3, 0.0]])
+    got = fused.trilinear(grid, points, 0.55)
+    want = _grid_sample_features(grid, points, 0.55)
+    assert got.shape == (3001, 5)
+    assert torch.allclose(got, want, atol=1e-5, rtol=0)  # float32 rounding of the coordinates
+
+
+def test_interpolate_uses_grid_sample_when_gradients_are_needed_and_agrees_without():
+    from nkf.backbone import interpolate
+    g = torch.Generator().manual_seed(4)
+    grid = torch.randn(1, 4, 8, 8, 8, generator=g, requires_grad=True)
+    points = (torch.rand(200, 3, generator=g) * 2 - 1) * 0.5
+    with_grad = interpolate(grid, points)
+    assert with_grad.requires_grad
+    (grad,) = torch.autograd.grad(with_grad.sum(), grid)
+    assert grad.abs().sum() > 0
+    with torch.no_grad():
+        assert torch.allclose(interpolate(grid, points), with_grad.detach(), atol=1e-5, rtol=0)

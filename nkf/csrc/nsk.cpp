@@ -24,6 +24,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "clones.h"
+
 #include "coefficients.h"
 
 namespace {
@@ -203,12 +205,6 @@ static inline __attribute__((always_inline)) void factors(T* c, T* q, int64_t m,
 }
 
 }  // namespace
-
-#if defined(__x86_64__) && !defined(NSK_NO_CLONES)
-#define NSK_CLONES __attribute__((target_clones("arch=skylake-avx512", "arch=haswell", "default")))
-#else
-#define NSK_CLONES
-#endif
 
 extern "C" {
 
