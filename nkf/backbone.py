@@ -83,9 +83,12 @@ class Conv3d(nn.Conv3d):
     """``nn.Conv3d`` (same parameters, same checkpoints) that runs oneDNN on channels-last CPU input.
 
     For one 32^3 grid with 16-32 channels, PyTorch picks its im2col ``slow_conv3d`` (it takes
-    oneDNN only for batches or wide inputs); oneDNN on channels-last tensors ran the U-Net's
-    forward + backward 1.8x as fast here (1.1 s against 2.0 s on one core), with the same values
-    to float32 rounding.  Other devices and layouts take the stock path.
+    oneDNN only for batches or wide inputs: N C D H > 20480), and it makes the same choice again
+    for the backward pass.  Here the forward calls oneDNN directly; when gradients are needed and
+    PyTorch would pick ``slow_conv3d``, the grid is instead cut into two depth slabs with a halo
+    of ``padding`` planes and convolved as a batch of two, for which PyTorch takes oneDNN both ways
+    (the same sums, in another order).  One 16-channel 32^3 layer's forward + backward: 195 ms
+    with ``slow_conv3d``, 20 ms as slabs.  Other devices, layouts and settings take the stock path.
     """
 
     def _conv_forward(self, input: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
@@ -94,8 +97,33 @@ class Conv3d(nn.Conv3d):
                 or not input.is_contiguous(memory_format=torch.channels_last_3d)):
             return super()._conv_forward(input, weight, bias)
         weight = weight.contiguous(memory_format=torch.channels_last_3d)
+        needs_grad = torch.is_grad_enabled() and any(
+            t is not None and t.requires_grad for t in (input, weight, bias))
+        if needs_grad and self._slabs_apply(input, weight, bias):
+            return self._as_two_slabs(input, weight, bias)
         return torch.ops.aten.mkldnn_convolution(input, weight, bias, list(self.padding), list(self.stride),
                                                  list(self.dilation), self.groups)
+
+    def _slabs_apply(self, input: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> bool:
+        """Whether PyTorch would run this input's backward on slow_conv3d and the slab form fits."""
+        depth, pad = input.shape[2], self.padding[0]
+        if (input.shape[0] != 1 or depth % 2 or self.stride != (1, 1, 1) or self.dilation != (1, 1, 1)
+                or self.kernel_size[0] != 2 * pad + 1):
+            return False
+        select = getattr(torch._C, "_select_conv_backend", None)
+        if select is None:
+            return True
+        backend = select(input, weight, bias, list(self.stride), list(self.padding), list(self.dilation), False,
+                         [0, 0, 0], self.groups)
+        return str(backend).endswith("Slow3d")
+
+    def _as_two_slabs(self, input: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
+        """The convolution of (1, C, D, H, W) as a batch of its two depth halves, each with its halo."""
+        pad, half = self.padding[0], input.shape[2] // 2
+        padded = F.pad(input, (0, 0, 0, 0, pad, pad))
+        slabs = torch.cat([padded[:, :, : half + 2 * pad], padded[:, :, half:]], dim=0)
+        out = F.conv3d(slabs, weight, bias, 1, (0, self.padding[1], self.padding[2]), 1, self.groups)
+        return torch.cat([out[:1], out[1:]], dim=2)
 
 
 def _block(cin: int, cout: int, groups: int) -> nn.Sequential:
