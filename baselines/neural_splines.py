@@ -76,7 +76,6 @@ class NeuralSplinesConfig:
     nystrom_centres: int = 10_000
     nystrom_selection: str = "farthest"
     nystrom_max_share: float = 0.6
-    nystrom_normal_weight: float = 0.0
     cg_iterations: int = 100
     cg_tolerance: float = 1e-4
 
@@ -91,8 +90,7 @@ class NeuralSplinesConfig:
     def nystrom(self) -> NystromConfig:
         """The Nyström solver settings."""
         return NystromConfig(centres=self.nystrom_centres, selection=self.nystrom_selection,
-                             max_share=self.nystrom_max_share, normal_weight=self.nystrom_normal_weight,
-                             max_iterations=self.cg_iterations,
+                             max_share=self.nystrom_max_share, max_iterations=self.cg_iterations,
                              tolerance=self.cg_tolerance)
 
 
@@ -170,7 +168,7 @@ class NeuralSplines:
         constraints = offset_constraints(torch.as_tensor(points), torch.as_tensor(normals),
                                          self.config.epsilon, include_surface=True)
         config = self.config.nystrom()
-        selected = centre_points(points, config, 2, normals)
+        selected = centre_points(points, config, 2)
         rows = torch.as_tensor(group_centres(selected, n, 3)[len(selected):])  # the X+ and X- blocks
         try:
             fit = nystrom_ridge(constraints.points, constraints.targets, constraints.points[rows],

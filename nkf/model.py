@@ -165,8 +165,7 @@ class NeuralKernelField(nn.Module):
             encoded = time.perf_counter()
             constraints = offset_constraints(points, normals, self.config.epsilon, include_surface=False)
             lifted = self.lift(grid, constraints.points)
-            selected = centre_points(points.detach().cpu().double().numpy(), config, 2,
-                                     normals.detach().cpu().double().numpy())
+            selected = centre_points(points.detach().cpu().double().numpy(), config, 2)
             rows = torch.as_tensor(group_centres(selected, len(points), 2), device=points.device)
             weights = None
             if self.weight_net is not None:  # the weights of ``fit``

@@ -87,7 +87,6 @@ class NystromConfig:
     max_iterations: int = 100
     tolerance: float = 1e-4
     seed: int = 0
-    normal_weight: float = 0.0
 
     def __post_init__(self) -> None:
         if self.centres < 1:
@@ -171,18 +170,9 @@ def _voxel(points: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarr
     return np.sort(order[first])
 
 
-def centre_points(points: np.ndarray, config: NystromConfig, per_point: int,
-                  normals: np.ndarray | None = None) -> np.ndarray:
-    """Indices (k,) of the input ``points`` (n, 3) behind the centres, ``per_point`` centres each.
-
-    With ``normals`` (n, 3) and ``config.normal_weight`` > 0, farthest-point selection measures
-    distance in (x, w n): the two sides of a thin sheet, close in x but with opposite normals,
-    then both get centres.
-    """
-    where = np.asarray(points, dtype=np.float64)
-    if normals is not None and config.normal_weight > 0 and config.selection == "farthest":
-        where = np.hstack([where, config.normal_weight * np.asarray(normals, dtype=np.float64)])
-    return select_points(where, config.points_for(len(points), per_point), config.selection, config.seed)
+def centre_points(points: np.ndarray, config: NystromConfig, per_point: int) -> np.ndarray:
+    """Indices (k,) of the input ``points`` (n, 3) behind the centres, ``per_point`` centres each."""
+    return select_points(points, config.points_for(len(points), per_point), config.selection, config.seed)
 
 
 def group_centres(selected: np.ndarray, n: int, groups: int) -> np.ndarray:
