@@ -189,10 +189,11 @@ def interpolate(grid: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
     """Trilinear features of ``grid`` (1, d, M, M, M) at ``points`` (n, 3) -> (n, d).
 
     Without gradients, a float32 CPU grid goes through the C++ loop of nkf/fused.py (the same
-    interpolation, about 20x faster than grid_sample's 3D path); otherwise grid_sample.
+    interpolation, about 10x faster than grid_sample's 3D path); otherwise grid_sample.
     """
     needs_grad = torch.is_grad_enabled() and (grid.requires_grad or points.requires_grad)
-    if (not needs_grad and grid.dtype == torch.float32 and grid.device.type == "cpu"
+    cube = grid.shape[2] == grid.shape[3] == grid.shape[4] >= 2
+    if (not needs_grad and cube and grid.dtype == torch.float32 and grid.device.type == "cpu"
             and points.device.type == "cpu" and fused.library() is not None):
         return fused.trilinear(grid, points, BOX_HALF)
     # grid_sample indexes (W, H, D) = (z, y, x) and maps [-1, 1] to the outer cell edges

@@ -202,3 +202,11 @@ def test_interpolate_uses_grid_sample_when_gradients_are_needed_and_agrees_witho
     assert grad.abs().sum() > 0
     with torch.no_grad():
         assert torch.allclose(interpolate(grid, points), with_grad.detach(), atol=1e-5, rtol=0)
+
+
+def test_interpolate_on_a_one_cell_grid_falls_back_to_grid_sample():
+    from nkf.backbone import interpolate
+    grid = torch.randn(1, 3, 1, 1, 1)
+    with torch.no_grad():
+        out = interpolate(grid, torch.rand(10, 3) - 0.5)
+    assert torch.allclose(out, grid.reshape(1, 3).expand(10, 3))
