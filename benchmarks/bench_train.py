@@ -8,7 +8,8 @@ seed, same shapes, one shape per step, 1k points, 4000 volume points):
 - reference: the torch kernel (no fused C++), PyTorch's stock 3D convolution
   (contiguous layout) and multi-threaded triangular solves; the code as it was
   before the speed work;
-- current: the fused kernel, oneDNN channels-last convolutions, one-thread solves.
+- current: the fused kernel, oneDNN channels-last convolutions (narrow layers as two depth
+  slabs when gradients are needed, see nkf.backbone.Conv3d), triangular solves on one thread.
 
 Prints seconds per optimiser step (median over the steps after the first 5),
 steps per second and their ratio, and compares the two loss curves: the mean
