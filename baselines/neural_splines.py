@@ -49,8 +49,9 @@ class NeuralSplinesConfig:
            ``nystrom_centres`` centres: O(n + M^2) memory) or 'auto' (dense up to ``dense_max_points``
            points, Nyström above).  The dense solve interpolates every constraint; Nyström is the
            least-squares fit in the span of its centres, close to it but not equal: at 5000 points
-           (6000 centres) 0.002-0.003 IoU below it on a chair and a table, 0.03 on a thin airplane
-           (benchmarks/bench_large.py).
+           (6000 centres) its IoU against the ground truth was within 0.0025 of the dense one on an
+           airplane, a chair and a table, its mesh at IoU 0.983-0.995 of the dense mesh
+           (benchmarks/bench_large.py, docs/benchmarks.md).
     dense_max_points: largest cloud that 'auto' solves densely (5000: 0.5-2 min here).
     nystrom_centres: Nyström centres M, in pairs x +/- eps n of selected points (M / 2 points, at most
            ``nystrom_max_share`` of them).  Pairs did better per centre than triples (x, x +/- eps n)

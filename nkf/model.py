@@ -126,6 +126,10 @@ class NeuralKernelField(nn.Module):
         """[x : s phi(x)] for ``points`` (n, 3) -> (n, 3 + d)."""
         return torch.cat([points, self.log_scale.exp() * interpolate(grid, points)], dim=1)
 
+    def point_weights(self, grid: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """The weighted variant's w (n,) > 0 at ``points`` (n, 3); softplus(0) * 2 / ln 4 = 1: they start at one."""
+        return nn.functional.softplus(self.weight_net(interpolate(grid, points))[:, 0]) / 0.6931471805599453
+
     def fit(self, points: torch.Tensor, normals: torch.Tensor) -> FittedField:
         """Solve for one oriented cloud ``points``, ``normals`` : (n, 3) float32 (differentiable)."""
         eps = self.config.epsilon
@@ -140,8 +144,7 @@ class NeuralKernelField(nn.Module):
             alpha = ridge_solve_differentiable(gram, targets, self.config.regularization)
             coefficients = alpha
         else:
-            # softplus(0) * 2 / ln 4 = 1: the weights start at one
-            w = nn.functional.softplus(self.weight_net(interpolate(grid, centres))[:, 0]) / 0.6931471805599453
+            w = self.point_weights(grid, centres)
             alpha = ridge_solve_differentiable(w[:, None] * gram * w[None, :], w * targets, self.config.regularization)
             coefficients = w * alpha
         # wall-clock split of the last fit (for the timing table; CUDA work is asynchronous,
@@ -167,10 +170,7 @@ class NeuralKernelField(nn.Module):
             lifted = self.lift(grid, constraints.points)
             selected = centre_points(points.detach().cpu().double().numpy(), config, 2)
             rows = torch.as_tensor(group_centres(selected, len(points), 2), device=points.device)
-            weights = None
-            if self.weight_net is not None:  # the weights of ``fit``
-                weights = nn.functional.softplus(self.weight_net(interpolate(grid, constraints.points))[:, 0]) \
-                    / 0.6931471805599453
+            weights = None if self.weight_net is None else self.point_weights(grid, constraints.points)
             fit = nystrom_ridge(lifted.cpu(), constraints.targets.cpu(), lifted[rows].cpu(),
                                 self.config.regularization, config, weights=None if weights is None else weights.cpu(),
                                 entries=lifted.dtype)

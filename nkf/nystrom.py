@@ -51,6 +51,7 @@ import numpy as np
 import torch
 
 from nkf.kernels import kernel_matvec, neural_spline_kernel
+from nkf.solve import SolveError, cholesky_with_jitter
 
 SELECTIONS = ("voxel", "random", "farthest")
 # extra diagonal on K_MM, relative to mean(diag K_MM), tried in turn when its Cholesky fails; it shapes
@@ -185,16 +186,10 @@ def group_centres(selected: np.ndarray, n: int, groups: int) -> np.ndarray:
 
 def _factor(matrix: torch.Tensor, what: str) -> torch.Tensor:
     """Lower Cholesky factor of symmetric ``matrix`` (m, m) float64, retried with each JITTER in turn."""
-    factor, info = torch.linalg.cholesky_ex(matrix)
-    if int(info) == 0:
-        return factor
-    scale = float(torch.diagonal(matrix).mean())
-    for jitter in JITTER[1:]:
-        factor, info = torch.linalg.cholesky_ex(matrix + jitter * scale * torch.eye(len(matrix), dtype=matrix.dtype))
-        if int(info) == 0:
-            return factor
-    raise NystromError(f"Cholesky of {what} failed at pivot {int(info)} of {matrix.shape[0]}, even with "
-                       f"{JITTER[-1]:g} x mean(diag) added (are the centres finite?)")
+    try:
+        return cholesky_with_jitter(matrix, JITTER[1:], what)
+    except SolveError as exc:
+        raise NystromError(str(exc)) from None
 
 
 def _gram_of_lower(lower: torch.Tensor, block: int = 1024) -> torch.Tensor:

@@ -47,8 +47,18 @@ def cholesky_solve(rhs: torch.Tensor, factor: torch.Tensor) -> torch.Tensor:
         return torch.linalg.solve_triangular(factor.mH, half, upper=True)
 
 
-def _cholesky(system: torch.Tensor) -> torch.Tensor:
-    """The Cholesky factor of ``system`` (m, m), or of it in float64 with the first JITTER that works.
+def _ridged(gram: torch.Tensor, lam: torch.Tensor) -> torch.Tensor:
+    """G + lam I as one new (m, m) matrix (differentiable); ``gram + lam * eye`` made three, and a fresh
+    3000^2 float64 buffer costs ~0.2 s of page faults here."""
+    system = gram.clone()
+    system.diagonal().add_(lam)
+    return system
+
+
+def cholesky_with_jitter(system: torch.Tensor, jitters: tuple[float, ...] = JITTER,
+                         what: str = "the Gram matrix") -> torch.Tensor:
+    """The lower Cholesky factor of ``system`` (m, m), or of it in float64 with the first of ``jitters``
+    (relative to mean(diag)) added to the diagonal that works; raises :class:`SolveError` if none does.
 
     The factor's dtype is float64 when the fallback was needed; callers solve in the factor's dtype.
     """
@@ -57,21 +67,12 @@ def _cholesky(system: torch.Tensor) -> torch.Tensor:
         return factor
     wide = system.double()
     scale = torch.diagonal(wide).mean().abs()
-    eye = torch.eye(system.shape[0], dtype=wide.dtype, device=wide.device)
-    for jitter in JITTER:
-        factor, info = torch.linalg.cholesky_ex(wide + (jitter * scale) * eye if jitter else wide)
+    for jitter in jitters:
+        factor, info = torch.linalg.cholesky_ex(_ridged(wide, jitter * scale) if jitter else wide)
         if int(info) == 0:
             return factor
     raise SolveError(f"Cholesky failed at pivot {int(info)} of {system.shape[0]}, even in float64 with "
-                     f"{JITTER[-1]:g} x mean(diag) added (is the Gram matrix finite and positive semi-definite?)")
-
-
-def _ridged(gram: torch.Tensor, lam: torch.Tensor) -> torch.Tensor:
-    """G + lam I as one new (m, m) matrix (differentiable); ``gram + lam * eye`` made three, and a fresh
-    3000^2 float64 buffer costs ~0.2 s of page faults here."""
-    system = gram.clone()
-    system.diagonal().add_(lam)
-    return system
+                     f"{jitters[-1]:g} x mean(diag) added (is {what} finite and positive semi-definite?)")
 
 
 def ridge_solve(gram: torch.Tensor, targets: torch.Tensor, regularization: float) -> torch.Tensor:
@@ -83,7 +84,7 @@ def ridge_solve(gram: torch.Tensor, targets: torch.Tensor, regularization: float
     """
     lam = regularization * torch.diagonal(gram).mean()
     system = _ridged(gram, lam)
-    factor = _cholesky(system)
+    factor = cholesky_with_jitter(system)
     rhs = targets[:, None] if targets.ndim == 1 else targets
     alpha = cholesky_solve(rhs.to(factor.dtype), factor).to(targets.dtype)
     return alpha[:, 0] if targets.ndim == 1 else alpha
@@ -98,7 +99,7 @@ class _CholeskySolve(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, system: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-        factor = _cholesky(system)
+        factor = cholesky_with_jitter(system)
         alpha = cholesky_solve(targets[:, None].to(factor.dtype), factor)[:, 0]
         ctx.save_for_backward(factor, alpha)
         return alpha.to(targets.dtype)
