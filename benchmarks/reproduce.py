@@ -34,7 +34,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import SplitCounts, build_dataset
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
-from nkf.learned import config_with_overrides
+from nkf.learned import config_from_dict, config_with_overrides
 from nkf.train import TrainConfig, train, train_seconds
 
 Log = Callable[[str], None]
@@ -112,7 +112,8 @@ def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
     spec = MODELS[job.model]
     wanted_l1 = spec.l1_weight if job.l1_weight is None else job.l1_weight
     same = (meta["model"] == job.model
-            and meta["model_config"] == json.loads(json.dumps(dataclasses.asdict(model_config(job))))
+            # fields added after the checkpoint was written take their defaults, as when it is loaded
+            and config_from_dict(spec.config_type, meta["model_config"]) == model_config(job)
             and tuple(stored["categories"]) == job.categories and stored["noise"] == job.noise
             and stored["partial"] == job.partial and stored["n_points"] == job.n_points
             and stored["l1_weight"] == wanted_l1)

@@ -14,6 +14,15 @@ and f(x) = sum_j w_j alpha_j K(x, x_j), i.e. the ridge fit of W f(X') to W y.
 A small initial feature scale (s = 0.05) makes an untrained NKF behave like
 Neural Splines on the same centres; with s = 0 it is exactly that fit.
 
+Far-field constraints (our addition, not in the paper): the +/- eps centres pin f only near
+the data.  Far from it, f of the lifted kernel grows linearly (K is positively homogeneous)
+along directions the features open, and nothing in the fit fixes that trend's sign: on a thin
+slab (smoke telephone/test_00000) the shipped weights put f < 0 on 40 % of the box below it
+(IoU 0.06) while NS, on the same centres without features, is right (0.95).  So ``far_field``
+adds the 26 points of the padded box's boundary lattice as centres with target +0.05 (they lie
+outside every shape of the unit frame; nkf.constraints.far_field_constraints); with the same
+weights that slab's IoU is 0.97 and the other 27 smoke test shapes move by -0.02 to +0.07 (the rooms gain most).
+
 Inference on large clouds (``field`` without gradients, more than
 ``InferenceSolver.dense_max_centres`` centres) solves the same ridge regression
 over Nyström centres [x : s phi(x)] of x_k +/- eps n_k for a subset of the points
@@ -26,11 +35,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
 import torch
 from torch import nn
 
 from nkf.backbone import Backbone, BackboneConfig, interpolate
-from nkf.constraints import offset_constraints
+from nkf.constraints import Constraints, far_field_constraints, offset_constraints
 from nkf.kernels import kernel_matvec, neural_spline_kernel
 from nkf.nystrom import NystromConfig, centre_points, group_centres, nystrom_ridge
 from nkf.solve import ridge_solve_differentiable
@@ -47,6 +57,7 @@ class NKFConfig:
     weighted: learn per-point weights (eq. 13) for noisy inputs.
     logit_scale: occupancy logit = -logit_scale * f / epsilon (f = +eps is 5 % inside at 3).
     eval_chunk: query points per kernel block at evaluation.
+    far_field: lattice size of the far-field constraints on the box boundary (3: 26 points; 0: none).
     """
 
     backbone: BackboneConfig = field(default_factory=BackboneConfig)
@@ -56,6 +67,7 @@ class NKFConfig:
     weighted: bool = False
     logit_scale: float = 3.0
     eval_chunk: int = 4096
+    far_field: int = 3
 
 
 @dataclass(frozen=True)
@@ -130,13 +142,24 @@ class NeuralKernelField(nn.Module):
         """The weighted variant's w (n,) > 0 at ``points`` (n, 3); softplus(0) * 2 / ln 4 = 1: they start at one."""
         return nn.functional.softplus(self.weight_net(interpolate(grid, points))[:, 0]) / 0.6931471805599453
 
+    def constraints(self, points: torch.Tensor, normals: torch.Tensor) -> tuple[Constraints, int]:
+        """The centres of a cloud (n, 3): [X+, X-, far field]; and how many of them are far-field points."""
+        offsets = offset_constraints(points, normals, self.config.epsilon, include_surface=False)
+        far = far_field_constraints(self.config.far_field, points.dtype, points.device)
+        return Constraints(*(torch.cat([a, b]) for a, b in zip((offsets.points, offsets.labels, offsets.targets),
+                                                               (far.points, far.labels, far.targets)))), len(far.points)
+
+    def centre_weights(self, grid: torch.Tensor, centres: torch.Tensor, far: int) -> torch.Tensor:
+        """w (m,) at ``centres`` (m, 3) whose last ``far`` are far-field points (weight one)."""
+        w = self.point_weights(grid, centres[: len(centres) - far])
+        return torch.cat([w, w.new_ones(far)])
+
     def fit(self, points: torch.Tensor, normals: torch.Tensor) -> FittedField:
         """Solve for one oriented cloud ``points``, ``normals`` : (n, 3) float32 (differentiable)."""
-        eps = self.config.epsilon
         start = time.perf_counter()
         grid = self.backbone.grid_features(points, normals)
         encoded = time.perf_counter()
-        constraints = offset_constraints(points, normals, eps, include_surface=False)
+        constraints, far = self.constraints(points, normals)
         centres, targets = constraints.points, constraints.targets
         lifted = self.lift(grid, centres)
         gram = neural_spline_kernel(lifted, lifted)
@@ -144,7 +167,7 @@ class NeuralKernelField(nn.Module):
             alpha = ridge_solve_differentiable(gram, targets, self.config.regularization)
             coefficients = alpha
         else:
-            w = self.point_weights(grid, centres)
+            w = self.centre_weights(grid, centres, far)
             alpha = ridge_solve_differentiable(w[:, None] * gram * w[None, :], w * targets, self.config.regularization)
             coefficients = w * alpha
         # wall-clock split of the last fit (for the timing table; CUDA work is asynchronous,
@@ -155,9 +178,9 @@ class NeuralKernelField(nn.Module):
     def fit_nystrom(self, points: torch.Tensor, normals: torch.Tensor) -> FittedField:
         """The ridge regression of ``fit`` over Nyström centres, for inference (no gradients).
 
-        ``points``, ``normals`` : (n, 3).  The constraints are all of X+ and X- (2n), lifted
-        as in ``fit``; the centres are the lifted x_k +/- eps n_k of solver.nystrom.centres / 2
-        selected points; kernel entries in the model's dtype, sums in float64.  The weighted
+        ``points``, ``normals`` : (n, 3).  The constraints are all of X+ and X- (2n) and the far
+        field, lifted as in ``fit``; the centres are the lifted x_k +/- eps n_k of
+        solver.nystrom.centres / 2 selected points and the far-field points; kernel entries in the model's dtype, sums in float64.  The weighted
         variant minimises ||W (K_NM beta - y)||^2 + lambda beta^T K_MM beta, which with M = N is
         eq. 13.  Sets ``last_timings`` as ``fit`` does, and ``last_solve`` (centres, CG steps).
         """
@@ -166,11 +189,12 @@ class NeuralKernelField(nn.Module):
         with torch.no_grad():
             grid = self.backbone.grid_features(points, normals)
             encoded = time.perf_counter()
-            constraints = offset_constraints(points, normals, self.config.epsilon, include_surface=False)
+            constraints, far = self.constraints(points, normals)
             lifted = self.lift(grid, constraints.points)
             selected = centre_points(points.detach().cpu().double().numpy(), config, 2)
-            rows = torch.as_tensor(group_centres(selected, len(points), 2), device=points.device)
-            weights = None if self.weight_net is None else self.point_weights(grid, constraints.points)
+            rows = np.concatenate([group_centres(selected, len(points), 2), 2 * len(points) + np.arange(far)])
+            rows = torch.as_tensor(rows, device=points.device)
+            weights = None if self.weight_net is None else self.centre_weights(grid, constraints.points, far)
             fit = nystrom_ridge(lifted.cpu(), constraints.targets.cpu(), lifted[rows].cpu(),
                                 self.config.regularization, config, weights=None if weights is None else weights.cpu(),
                                 entries=lifted.dtype)

@@ -4,7 +4,10 @@ import torch
 import trimesh
 
 from baselines.neural_splines import NeuralSplines, NeuralSplinesConfig
+from benchmarks.methods import CHECKPOINTS
+from data_gen.frame import BOX_HALF
 from data_gen.sampling import sample_surface
+from nkf.learned import config_from_dict
 from nkf.backbone import BackboneConfig, interpolate
 from nkf.kernels import neural_spline_kernel
 from nkf.model import NeuralKernelField, NKFConfig
@@ -34,7 +37,7 @@ def test_zero_features_reproduce_the_plain_kernel_fit():
     # in float64: at lambda = 1e-4 the Gram's condition number (~1e5) makes a float32 fit
     # differ by ~1 % from any reference, and by as much between 1 and 2 threads
     points, normals = (t.double() for t in cloud())
-    model = NeuralKernelField(NKFConfig(backbone=SMALL, feature_scale=1.0, regularization=1e-4)).double()
+    model = NeuralKernelField(NKFConfig(backbone=SMALL, feature_scale=1.0, regularization=1e-4, far_field=0)).double()
     with torch.no_grad():
         model.log_scale.fill_(-1e9)  # s = exp(-1e9) = 0: phi is switched off
         fitted = model.fit(points, normals)
@@ -62,7 +65,9 @@ def test_fit_interpolates_constraints_as_lambda_vanishes():
         with torch.no_grad():
             fitted = model.fit(points, normals)
             f = model.evaluate(fitted, fitted.centres)
-        targets = torch.cat([torch.full((100,), 0.005), torch.full((100,), -0.005)])
+        # X+, X-, then the 26 far-field points at +0.05
+        targets = torch.cat([torch.full((100,), 0.005), torch.full((100,), -0.005), torch.full((26,), 0.05)])
+        assert len(fitted.centres) == 226 and torch.all(fitted.centres[200:].abs().amax(dim=1) == BOX_HALF)
         errors.append((f - targets).abs().max().item())
     assert errors[0] > errors[1] > errors[2]
     assert errors[2] < 5e-4
@@ -88,6 +93,26 @@ def test_weighted_variant_starts_unweighted():
         a = plain.evaluate(plain.fit(points, normals), q)
         b = weighted.evaluate(weighted.fit(points, normals), q)
     assert torch.allclose(a, b, atol=1e-5)
+
+
+def test_far_field_keeps_a_thin_slab_closed():
+    # a phone-like slab 0.09 thick: without the far-field constraints the shipped weights put
+    # f < 0 on 10-13 % of the box (the slab fills 4.5 %), a sheet below the slab (IoU 0.26-0.32)
+    checkpoint = torch.load(CHECKPOINTS / "nkf.pt", weights_only=True)
+    config = config_from_dict(NKFConfig, checkpoint["meta"]["model_config"])
+    assert config.far_field == 3
+    model = NeuralKernelField(config)
+    model.load_state_dict(checkpoint["model"])
+    extents = np.array([0.5, 1.0, 0.09])
+    s = sample_surface(trimesh.creation.box(extents=extents), 1000, np.random.default_rng(0))
+    queries = np.random.default_rng(1).uniform(-BOX_HALF, BOX_HALF, (20_000, 3))
+    inside = np.all(np.abs(queries) < extents / 2, axis=1)
+    with torch.no_grad():
+        f = model.field(torch.as_tensor(s.points, dtype=torch.float32),
+                        torch.as_tensor(s.normals, dtype=torch.float32))(torch.as_tensor(queries, dtype=torch.float32))
+    negative = f.numpy() < 0
+    assert (inside & negative).sum() / (inside | negative).sum() > 0.8
+    assert negative.mean() < 1.5 * inside.mean()
 
 
 def test_interpolate_hits_cell_centres():

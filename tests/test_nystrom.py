@@ -193,7 +193,7 @@ def test_nkf_nystrom_with_every_centre_reproduces_the_dense_fit(weighted):
     q = torch.rand(2000, 3, generator=torch.Generator().manual_seed(0), dtype=torch.float64) - 0.5
     with torch.no_grad():
         f_nystrom = model.field(points, normals)(q)
-        assert model.last_solve["solver"] == "nystrom" and model.last_solve["centres"] == 400
+        assert model.last_solve["solver"] == "nystrom" and model.last_solve["centres"] == 400 + 26  # + far field
         f_dense = model.evaluate(model.fit(points, normals), q)
     assert torch.allclose(f_nystrom, f_dense, rtol=0, atol=1e-9 * float(f_dense.abs().max()))
 
