@@ -84,6 +84,14 @@ def add_train_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--lr", type=float, default=1e-3)
     train.add_argument("--lr-drop-at", type=int, default=0, metavar="STEP",
                        help="multiply the step size by 0.1 from this step on (default: never)")
+    train.add_argument("--schedule", default="step", choices=("step", "cosine"),
+                       help="step: constant (with --lr-drop-at); cosine: --warmup steps up, then cosine decay "
+                            "to --min-lr-factor x lr at the last step (default step)")
+    train.add_argument("--warmup", type=int, default=0, metavar="STEPS", help="linear warm-up steps (cosine)")
+    train.add_argument("--min-lr-factor", type=float, default=0.02, help="final step size / lr (cosine)")
+    train.add_argument("--ema", type=float, default=0.0, metavar="DECAY",
+                       help="validate and keep an exponential moving average of the weights (e.g. 0.999; default off)")
+    train.add_argument("--val-shapes", type=int, default=4, metavar="N", help="validation shapes per category")
     train.add_argument("--l1-weight", type=float, help="weight of the L1 surface term (default: per model)")
     train.add_argument("--n-volume", type=int, default=4000, help="volume supervision points per shape")
     train.add_argument("--uniform-fraction", type=float, default=0.5,
@@ -126,7 +134,9 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                              lr=args.lr, lr_drop_at=args.lr_drop_at, l1_weight=spec.l1_weight if args.l1_weight is None else args.l1_weight,
                              n_volume=args.n_volume, val_every=args.val_every, seed=args.seed,
                              threads=args.threads, device=args.device, batch_shapes=args.batch_shapes,
-                             uniform_fraction=args.uniform_fraction, init=str(args.init or ""))
+                             uniform_fraction=args.uniform_fraction, init=str(args.init or ""),
+                             schedule=args.schedule, warmup=args.warmup, min_lr_factor=args.min_lr_factor,
+                             ema=args.ema, val_shapes=args.val_shapes)
     except ValueError as exc:
         parser.error(str(exc))
     torch.manual_seed(args.seed)

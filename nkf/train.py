@@ -8,6 +8,13 @@ the L1 surface term of eq. 12, averaged over the shapes of the step:
 
     loss = BCE(logits(volume), occupancy) + l1_weight * mean |surface value|
 
+The step size follows ``schedule``: 'step' (constant, times ``lr_drop_factor`` from
+``lr_drop_at`` on) or 'cosine' (linear warm-up over ``warmup`` steps, then a cosine decay
+to ``min_lr_factor`` * lr at the last step).  With ``ema`` > 0 an exponential moving average
+of the weights (torch.optim.swa_utils) is what validation sees and what ``model.pt`` holds.
+A run has converged when, under a decayed step size, the last quarter of its budget gained
+less than ``CONVERGED_GAIN`` validation IoU (:func:`convergence`).
+
 Checkpoints hold everything needed to resume after a kill (model, optimiser,
 step, RNG states, history) and the configs and data the model was trained on;
 they load with ``torch.load(..., weights_only=True)``.  With one shape per step
@@ -20,6 +27,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,6 +47,8 @@ from nkf.device import resolve_device
 
 TIMING = "timing.json"  # wall-clock seconds of a finished run, beside its model.pt
 RESUMABLE_FIELDS = ("steps", "val_every", "checkpoint_every", "threads", "device", "lr_drop_at")
+SCHEDULES = ("step", "cosine")
+CONVERGED_GAIN = 0.005  # validation IoU the last quarter of a converged run may still gain
 
 
 @dataclass(frozen=True)
@@ -49,12 +59,15 @@ class TrainConfig:
     n_points, noise, partial: how input clouds are drawn (fresh every step).
     steps: optimiser steps; batch_shapes: shapes per step (their losses are averaged).
     lr, clip: Adam step size and gradient-norm clip.
-    lr_drop_at: from this step on the step size is lr * lr_drop_factor (0: never).
+    schedule: 'step' (lr, times lr_drop_factor from lr_drop_at on; 0: never) or 'cosine' (warm-up over
+    ``warmup`` steps, then cosine decay to min_lr_factor * lr at ``steps``; the budget is then part of
+    the run's path, so a resumed cosine run must keep its ``steps``).
+    ema: decay of the exponential moving average of the weights that validation and model.pt use (0: off).
     n_volume: volume supervision points per shape; uniform_fraction: the share of them uniform in
     the box (the rest near the surface).
     init: a ``model.pt`` whose weights start the run ('' : fresh initialisation).
     n_surface: surface points for the L1 term; l1_weight: its weight (0 switches it off).
-    val_every: steps between validations; val_shapes: validation shapes per category.
+    val_every: steps between validations; val_shapes: validation shapes per category (4: 52 over the 13).
     checkpoint_every: steps between checkpoints; seed: the trainer's RNG seed.
     threads: CPU threads; device: 'auto' (CUDA when present), 'cpu' or 'cuda'.
     """
@@ -70,12 +83,16 @@ class TrainConfig:
     clip: float = 10.0
     lr_drop_at: int = 0
     lr_drop_factor: float = 0.1
+    schedule: str = "step"
+    warmup: int = 0
+    min_lr_factor: float = 0.02
+    ema: float = 0.0
     n_volume: int = 4000
     uniform_fraction: float = 0.5
     n_surface: int = 1000
     l1_weight: float = 0.01
     val_every: int = 200
-    val_shapes: int = 2
+    val_shapes: int = 4
     checkpoint_every: int = 50
     seed: int = 0
     threads: int = 2
@@ -87,6 +104,37 @@ class TrainConfig:
             raise ValueError("steps, batch_shapes must be >= 1, n_volume >= 2 and n_points >= 8")
         if not 0.0 <= self.uniform_fraction <= 1.0:
             raise ValueError(f"uniform_fraction {self.uniform_fraction} is not in [0, 1]")
+        if self.schedule not in SCHEDULES:
+            raise ValueError(f"schedule {self.schedule!r} is not one of {', '.join(SCHEDULES)}")
+        if not 0.0 <= self.ema < 1.0 or self.warmup < 0 or not 0.0 <= self.min_lr_factor <= 1.0:
+            raise ValueError("ema must be in [0, 1), warmup >= 0 and min_lr_factor in [0, 1]")
+
+
+def step_size(config: TrainConfig, step: int) -> float:
+    """The step size of optimiser step ``step`` (0-based) under ``config.schedule``."""
+    if config.schedule == "step":
+        return config.lr * (config.lr_drop_factor if 0 < config.lr_drop_at <= step else 1.0)
+    if step < config.warmup:
+        return config.lr * (step + 1) / config.warmup
+    span = max(1, config.steps - 1 - config.warmup)
+    progress = min(1.0, (step - config.warmup) / span)
+    return config.lr * (config.min_lr_factor + (1 - config.min_lr_factor) * 0.5 * (1 + math.cos(math.pi * progress)))
+
+
+def convergence(history: list[dict[str, float]], config: TrainConfig) -> dict[str, Any]:
+    """Whether a run converged: its step size was decayed by the last quarter, which gained < CONVERGED_GAIN.
+
+    gain: the best validation IoU after 3/4 of the steps minus the last one at or before it
+    (None without validations on both sides); decayed: the step size at 3/4 is at most half the peak.
+    """
+    quarter = 0.75 * config.steps
+    val = [(r["step"], r["val_iou"]) for r in history if "val_iou" in r and not math.isnan(r["val_iou"])]
+    before = [v for step, v in val if step <= quarter]
+    after = [v for step, v in val if step > quarter]
+    gain = max(after) - before[-1] if before and after else None
+    decayed = step_size(config, int(quarter)) <= 0.5 * config.lr
+    return {"converged": bool(decayed and gain is not None and gain < CONVERGED_GAIN),
+            "last_quarter_gain": gain, "decayed": decayed}
 
 
 def shape_names(dataset: Path, split: str, categories: tuple[str, ...]) -> list[str]:
@@ -174,8 +222,13 @@ def _save_atomic(obj: dict[str, Any], path: Path) -> None:
         torch.save(obj, fh)
 
 
-def write_curves(history: list[dict[str, float]], out: Path) -> None:
-    """history.csv and curves.png (training loss and validation IoU against step)."""
+def cpu_hours(history: list[dict[str, float]], threads: int) -> np.ndarray:
+    """CPU hours at each history row: optimiser-step wall seconds times the run's threads."""
+    return np.array([r["seconds"] for r in history]) * threads / 3600.0
+
+
+def write_curves(history: list[dict[str, float]], out: Path, threads: int = 1) -> None:
+    """history.csv and curves.png: training loss and validation IoU against step, and IoU against CPU hours."""
     if not history:
         return
     keys = sorted({k for row in history for k in row})
@@ -190,18 +243,22 @@ def write_curves(history: list[dict[str, float]], out: Path) -> None:
 
     steps = np.array([r["step"] for r in history])
     loss = np.array([r.get("loss", np.nan) for r in history])
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, (ax, right) = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": (3, 2)})
     window = max(1, len(loss) // 50)
     smooth = np.convolve(loss, np.ones(window) / window, mode="valid")
     ax.plot(steps[window - 1 :], smooth, color="tab:blue", label="training loss (smoothed)")
     ax.set_xlabel("step")
     ax.set_ylabel("loss")
     ax.set_yscale("log")
-    val = [(r["step"], r["val_iou"]) for r in history if "val_iou" in r and not np.isnan(r["val_iou"])]
-    if val:
+    rows = [i for i, r in enumerate(history) if "val_iou" in r and not np.isnan(r["val_iou"])]
+    if rows:
         ax2 = ax.twinx()
-        ax2.plot(*zip(*val), "o-", color="tab:orange", label="validation IoU")
+        ax2.plot(steps[rows], [history[i]["val_iou"] for i in rows], "o-", color="tab:orange", label="validation IoU")
         ax2.set_ylabel("validation IoU")
+        right.plot(cpu_hours(history, threads)[rows], [history[i]["val_iou"] for i in rows], "o-", color="tab:orange")
+    right.set_xlabel(f"CPU hours ({threads} thread{'s' if threads > 1 else ''} x wall time)")
+    right.set_ylabel("validation IoU")
+    right.grid(alpha=0.3)
     # one legend above the axes, where it covers neither curve
     fig.legend(loc="upper center", ncol=2, fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.92))
@@ -249,6 +306,10 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     remove_stale_temporaries(out)  # half-written checkpoints or curves of a killed run
     model.to(device)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    averaged = (torch.optim.swa_utils.AveragedModel(
+        model, multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(config.ema), use_buffers=True)
+        if config.ema > 0 else None)
+    judged = model if averaged is None else averaged.module  # the weights validation sees and model.pt holds
     rng = np.random.default_rng(config.seed)
     torch.manual_seed(config.seed)
     step, history = 0, []
@@ -263,7 +324,8 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
 
         def settings(m):  # budget, validation cadence and threads do not change the weights' path
             stored = {**defaults, **m["train_config"]}  # fields added later take their defaults
-            keep = {k: v for k, v in stored.items() if k not in RESUMABLE_FIELDS}
+            free = RESUMABLE_FIELDS if stored["schedule"] == "step" else set(RESUMABLE_FIELDS) - {"steps"}
+            keep = {k: v for k, v in stored.items() if k not in free}
             return m["model"], m["model_config"], keep
 
         old_drop = state["meta"]["train_config"].get("lr_drop_at", 0)
@@ -274,6 +336,8 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
             raise ValueError(f"{last}: holds a run with other settings; use a new output folder")
         model.load_state_dict(state["model"])
         optimiser.load_state_dict(state["optimiser"])
+        if averaged is not None:
+            averaged.load_state_dict(state["ema"])
         step, history = state["step"], state["history"]
         best_iou, best_step = state.get("best_iou", -1.0), state.get("best_step", 0)
         rng.bit_generator.state = json.loads(state["numpy_rng"])
@@ -284,9 +348,8 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     model.train()
     for step in iterator:
         start = time.perf_counter()
-        dropped = 0 < config.lr_drop_at <= step
         for group in optimiser.param_groups:
-            group["lr"] = config.lr * (config.lr_drop_factor if dropped else 1.0)
+            group["lr"] = step_size(config, step)
         optimiser.zero_grad(set_to_none=True)
         parts = {}
         for _ in range(config.batch_shapes):  # gradients accumulate; one shape in memory at a time
@@ -298,13 +361,15 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
                 parts[key] = parts.get(key, 0.0) + value / config.batch_shapes
         nn.utils.clip_grad_norm_(model.parameters(), config.clip)
         optimiser.step()
+        if averaged is not None:
+            averaged.update_parameters(model)
         seconds += time.perf_counter() - start
-        record = {"step": step + 1, **parts, "seconds": seconds}
+        record = {"step": step + 1, **parts, "lr": optimiser.param_groups[0]["lr"], "seconds": seconds}
         if val_names and ((step + 1) % config.val_every == 0 or step + 1 == config.steps):
-            record["val_iou"] = validation_iou(model, cache, val_names, config, device)
+            record["val_iou"] = validation_iou(judged, cache, val_names, config, device)
             if record["val_iou"] > best_iou:
                 best_iou, best_step = record["val_iou"], step + 1
-                _save_atomic({"model": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
+                _save_atomic({"model": {k: v.detach().cpu().clone() for k, v in judged.state_dict().items()},
                               "step": best_step, "val_iou": best_iou}, out / "best.pt")
         history.append(record)
         if hasattr(iterator, "set_postfix"):
@@ -313,9 +378,10 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
             _save_atomic({"model": model.state_dict(), "optimiser": optimiser.state_dict(), "step": step + 1,
                           "history": history, "numpy_rng": json.dumps(rng.bit_generator.state),
                           "torch_rng": torch.get_rng_state(), "meta": meta, "best_iou": best_iou,
-                          "best_step": best_step}, last)
-            write_curves(history, out)
-    weights = {k: v.cpu() for k, v in model.state_dict().items()}
+                          "best_step": best_step, **({} if averaged is None else {"ema": averaged.state_dict()})},
+                         last)
+            write_curves(history, out, config.threads)
+    weights = {k: v.cpu() for k, v in judged.state_dict().items()}
     selected = config.steps
     if (out / "best.pt").exists():
         best = torch.load(out / "best.pt", weights_only=True)
@@ -323,13 +389,14 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     final = {"model": weights, "meta": {
         **meta, "steps": config.steps, "selected_step": selected,
         "val_iou": next((r["val_iou"] for r in history if r["step"] == selected and "val_iou" in r), None),
-        "final_val_iou": next((r["val_iou"] for r in reversed(history) if "val_iou" in r), None)}}
+        "final_val_iou": next((r["val_iou"] for r in reversed(history) if "val_iou" in r), None),
+        "convergence": convergence(history, config)}}
     # model.pt's bytes name the model in result keys (its hash), so they must not hold wall-clock time:
     # the same run, killed and resumed or not, writes the same file; its seconds go to timing.json, first,
     # so that a finished model.pt always has them
     write_text_atomic(out / TIMING, dumps_json({"train_seconds": seconds, "steps": config.steps}))
     _save_atomic(final, out / "model.pt")
-    write_curves(history, out)
+    write_curves(history, out, config.threads)
     return {**final, "meta": {**final["meta"], "train_seconds": seconds}}
 
 

@@ -7,7 +7,7 @@ from baselines.occnet import OccNet
 from data_gen.shapefiles import load_shape
 from nkf.backbone import BackboneConfig
 from nkf.model import NeuralKernelField, NKFConfig
-from nkf.train import TrainConfig, draw_batch, loss_of, train, train_seconds
+from nkf.train import TrainConfig, convergence, draw_batch, loss_of, step_size, train, train_seconds
 
 SMALL = BackboneConfig(grid=16, point_channels=16, unet_channels=(16, 32), features=8, groups=4)
 
@@ -125,3 +125,60 @@ def test_a_resumed_run_writes_the_same_model_file_as_an_uninterrupted_one(tmp_pa
     assert once["meta"]["train_seconds"] > 0 and "train_seconds" not in torch.load(
         tmp_path / "once" / "model.pt", weights_only=True)["meta"]
     assert train_seconds(tmp_path / "once" / "model.pt") == once["meta"]["train_seconds"]
+
+
+def test_cosine_schedule_warms_up_then_decays_to_its_floor():
+    config = TrainConfig(dataset="unused", steps=101, lr=1e-3, schedule="cosine", warmup=10, min_lr_factor=0.1)
+    sizes = [step_size(config, s) for s in range(101)]
+    assert sizes[0] == pytest.approx(1e-4) and sizes[9] == pytest.approx(1e-3) and sizes[10] == pytest.approx(1e-3)
+    assert all(a >= b for a, b in zip(sizes[10:], sizes[11:]))
+    assert sizes[-1] == pytest.approx(1e-4)
+    stepped = TrainConfig(dataset="unused", steps=100, lr=1e-3, lr_drop_at=60)
+    assert step_size(stepped, 59) == 1e-3 and step_size(stepped, 60) == pytest.approx(1e-4)
+
+
+def test_convergence_needs_a_decayed_step_size_and_a_flat_last_quarter():
+    cosine = TrainConfig(dataset="unused", steps=400, schedule="cosine")
+    flat = [{"step": s, "val_iou": 0.9 + 0.001 * (s > 300)} for s in range(100, 401, 100)]
+    rising = [{"step": s, "val_iou": 0.8 + 0.0001 * s} for s in range(100, 401, 100)]
+    assert convergence(flat, cosine) == {"converged": True, "last_quarter_gain": pytest.approx(0.001), "decayed": True}
+    assert not convergence(rising, cosine)["converged"]  # gains 0.01 after step 300
+    # a constant step size never counts as converged, however flat the curve
+    assert convergence(flat, TrainConfig(dataset="unused", steps=400)) == {
+        "converged": False, "last_quarter_gain": pytest.approx(0.001), "decayed": False}
+    assert convergence(flat[:3], cosine)["last_quarter_gain"] is None  # nothing validated after step 300
+
+
+def test_a_cosine_ema_run_resumes_to_the_same_model_and_keeps_its_budget(tmp_path, tiny_train_dataset):
+    config = TrainConfig(**{**_config(tiny_train_dataset, 6).__dict__, "threads": 1, "schedule": "cosine",
+                            "warmup": 2, "ema": 0.5})
+    torch.manual_seed(0)
+    a = NeuralKernelField(NKFConfig(backbone=SMALL))
+    once = train(a, "nkf", a.config, config, tmp_path / "once")
+    # model.pt holds the averaged weights, not the last step's
+    assert any(not torch.equal(v, once["model"][k]) for k, v in a.state_dict().items())
+    assert set(once["meta"]["convergence"]) == {"converged", "last_quarter_gain", "decayed"}
+
+    class Killed(Exception):
+        pass
+
+    def killed_after_three(steps, total, start):  # the progress hook: a kill after the step-3 checkpoint
+        for step in steps:
+            if step == 3:
+                raise Killed
+            yield step
+
+    torch.manual_seed(0)
+    b = NeuralKernelField(NKFConfig(backbone=SMALL))
+    with pytest.raises(Killed):
+        train(b, "nkf", b.config, config, tmp_path / "twice", progress=killed_after_three)
+    assert "ema" in torch.load(tmp_path / "twice" / "last.pt", weights_only=True)
+    torch.manual_seed(1)
+    c = NeuralKernelField(NKFConfig(backbone=SMALL))
+    train(c, "nkf", c.config, config, tmp_path / "twice")
+    assert (tmp_path / "once" / "model.pt").read_bytes() == (tmp_path / "twice" / "model.pt").read_bytes()
+    # a cosine run's budget shapes its whole path: resuming it with another one is refused
+    with pytest.raises(ValueError, match="other settings"):
+        train(c, "nkf", c.config, TrainConfig(**{**config.__dict__, "steps": 9}), tmp_path / "twice")
+    history = np.genfromtxt(tmp_path / "once" / "history.csv", delimiter=",", names=True)
+    assert history["lr"][0] == pytest.approx(1.5e-3) and history["lr"][-1] == pytest.approx(3e-3 * 0.02)
