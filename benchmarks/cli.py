@@ -278,6 +278,8 @@ def add_reproduce_parser(commands: argparse._SubParsersAction) -> None:
     rep.add_argument("--data", type=Path, default=Path("data"), help="where datasets are built (default: data)")
     rep.add_argument("--threads", type=int, default=2, help="CPU threads for training")
     rep.add_argument("--no-report", action="store_true", help="do not rebuild the report at the end")
+    rep.add_argument("--retrain", action="store_true",
+                     help="train the model zoo's jobs from scratch with its recipe and data instead of using its weights")
     rep.set_defaults(handler=run_reproduce)
 
     report = commands.add_parser("report", help="write the HTML leaderboard of a results folder",
@@ -300,7 +302,8 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
         parser.error(exc.args[0])
     paths = Paths.of(preset, args.out, args.data)
     try:
-        reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True))
+        reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True),
+                  retrain=args.retrain)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2
@@ -332,6 +335,75 @@ def run_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     return 0
 
 
+def add_zoo_parser(commands: argparse._SubParsersAction) -> None:
+    zoo = commands.add_parser(
+        "zoo", help="train, publish and list the model zoo (the checkpoints the quick reproduction uses)",
+        description="The model zoo: one recipe per model (several shapes per step, warm-up, cosine decay, EMA), "
+                    "trained on the `zoo` dataset for every model the quick experiments need. `train` resumes "
+                    "where a killed run stopped; `publish` copies a finished run into checkpoints/zoo/.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n  nkf-bench zoo list\n  nkf-bench datagen --preset zoo --out data/zoo\n"
+               "  nkf-bench zoo train 'nkf,all,noise=0,n=1000'\n  nkf-bench zoo publish 'nkf,all,noise=0,n=1000'")
+    actions = zoo.add_subparsers(dest="zoo_action", metavar="ACTION", required=True)
+    listing = actions.add_parser("list", help="every zoo job: recipe, whether published, converged, CPU hours")
+    listing.set_defaults(handler=run_zoo)
+    for name, text in (("train", "train (or resume) one zoo job into RUNS/KEY"),
+                       ("publish", "copy the finished run RUNS/KEY into checkpoints/zoo/KEY")):
+        action = actions.add_parser(name, help=text)
+        action.add_argument("key", help="the job key, as `nkf-bench zoo list` prints it")
+        action.add_argument("--runs", type=Path, default=Path("runs/zoo"), help="run folders (default runs/zoo)")
+        if name == "train":
+            action.add_argument("--data", type=Path, default=Path("data"), help="where the zoo dataset is (default data)")
+            action.add_argument("--threads", type=int, default=2, help="CPU threads")
+        action.set_defaults(handler=run_zoo)
+
+
+def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    import torch
+    from tqdm import tqdm
+
+    from benchmarks import zoo
+    from benchmarks.methods import MODELS
+    from nkf.train import train
+
+    known = zoo.zoo_jobs()
+    if args.zoo_action == "list":
+        published = zoo.entries()
+        for key, job in known.items():
+            recipe = zoo.RECIPES[job.model]
+            entry = published.get(key)
+            state = ("not trained" if entry is None else
+                     f"published: {entry['steps']} steps, {entry['cpu_hours']} CPU h, validation IoU "
+                     f"{entry['val_iou']:.3f}, {'converged' if (entry.get('convergence') or {}).get('converged') else 'not converged'}")
+            print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes  {state}")
+        return 0
+    if args.key not in known:
+        parser.error(f"{args.key!r} is not a zoo job (see `nkf-bench zoo list`)")
+    run = args.runs / args.key
+    try:
+        if args.zoo_action == "publish":
+            entry = zoo.publish(args.key, run)
+            print(f"{zoo.ZOO / args.key}: sha256 {entry['sha256'][:16]}..., {entry['cpu_hours']} CPU h, "
+                  f"convergence {entry['convergence']}")
+            return 0
+        job = known[args.key]
+        config = zoo.train_config(job, args.data, args.threads)
+        if not (Path(config.dataset) / "manifest.json").is_file():
+            parser.error(f"{config.dataset}: no dataset; build it with `nkf-bench datagen --preset zoo --out {config.dataset}`")
+        torch.manual_seed(0)
+        model_config = zoo.model_config(job)
+
+        def progress(steps, total, start):
+            return tqdm(steps, total=total, initial=start, desc=args.key, unit="step", disable=args.no_progress)
+
+        final = train(MODELS[job.model].build(model_config), job.model, model_config, config, run, progress)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"nkf-bench: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{run / 'model.pt'}: validation IoU {final['meta']['val_iou']}, convergence {final['meta']['convergence']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="nkf-bench",
@@ -347,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_train_parser(commands)
     add_reconstruct_parser(commands)
     add_reproduce_parser(commands)
+    add_zoo_parser(commands)
     return parser
 
 

@@ -10,6 +10,9 @@ and is Table 3's all-category reference), and the shipped weights stand in for
 the job they match.  The ablation (Table 5) trains its eight models alike, from
 scratch with the preset's budget.
 
+Each experiment also owns the paper's claims that its rows test (benchmarks.claims):
+which cells they compare, on which metric, against which threshold.
+
 Everything is a pure function of the preset, so a rerun after a kill finds the
 same jobs and rows and continues where it stopped.
 """
@@ -19,6 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from benchmarks import paper_numbers as paper
+from benchmarks.claims import Cell, Claim, Comparison
 from data_gen.categories import SHAPENET_CATEGORIES
 from data_gen.dataset import ROOM_CATEGORY, DatasetConfig
 from data_gen.inputs import InputSpec
@@ -181,15 +186,40 @@ class Setting:
 
 @dataclass(frozen=True)
 class Experiment:
-    """A table or figure of the paper."""
+    """A table or figure of the paper, and the claims its rows test."""
 
     name: str
     title: str
     settings: tuple[Setting, ...]
+    claims: tuple[Claim, ...] = ()
 
 
 def _learned(label: str, method: str, job: ModelJob) -> Entry:
     return Entry(label, method, job)
+
+
+CLAIM_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
+
+
+def _paper_iou(table: dict[str, Any], label: str) -> float:
+    """The paper's IoU of ``label`` in a {label: {metric: (value, std) or value}} table."""
+    value = table[label]["iou"]
+    return value[0] if isinstance(value, tuple) else value
+
+
+def _paper_next(table: dict[str, Any]) -> float:
+    """The paper's best IoU other than NKF's."""
+    return max(_paper_iou(table, k) for k in table if k != "nkf")
+
+
+def _paper_pair(table: dict[str, Any], a: str, b: str) -> str:
+    return f"IoU {_paper_iou(table, a):.3f} against {_paper_iou(table, b):.3f}"
+
+
+def _versus(setting: Setting, label: str, metric: str = "iou") -> tuple[Comparison, ...]:
+    """``label`` against every other entry of ``setting`` on ``metric``."""
+    return tuple(Comparison(Cell(setting.experiment, label), Cell(setting.experiment, e.label), metric)
+                 for e in setting.entries if e.label != label)
 
 
 def table1(p: Preset) -> Experiment:
@@ -199,15 +229,30 @@ def table1(p: Preset) -> Experiment:
         entries += [_learned(m, m, ModelJob(m, noise=noise)) for m in ("onet", "conv_onet", "conv_onet_pm", "nkf")]
         settings.append(Setting(f"table1/noise={noise:g}", InputSpec(1000, noise=noise), p.categories,
                                 tuple(entries), p.per_category, {"noise": noise}))
+    clean = settings[0].experiment
+    claims = (
+        Claim("recon_first", "NKF is first on IoU, Chamfer-L1, normal consistency and F-score at every noise level.",
+              "Table 1: IoU " + " / ".join(f"{_paper_iou(paper.TABLE1[n], 'nkf'):.3f}" for n in NOISE_LEVELS)
+              + " against the next best " + " / ".join(f"{_paper_next(paper.TABLE1[n]):.3f}" for n in NOISE_LEVELS),
+              tuple(c for s in settings for m in CLAIM_METRICS for c in _versus(s, "nkf", m))),
+        Claim("recon_near_95", "NKF reaches about 95 % IoU from 1k noise-free points (here: at least 0.94).",
+              f"Table 1: {_paper_iou(paper.TABLE1[0.0], 'nkf'):.3f}", (Comparison(Cell(clean, "nkf")),),
+              threshold=0.94),
+        Claim("recon_beats_ns", "The learned kernel improves on Neural Splines' IoU by a clear margin "
+              "(here: at least 0.05).", _paper_pair(paper.TABLE1[0.0], "nkf", "ns"),
+              (Comparison(Cell(clean, "nkf"), Cell(clean, "ns")),), threshold=0.05),
+    )
     return Experiment("table1", "Single-object reconstruction, 1k points, three noise levels (Tables 1 and 8)",
-                      tuple(settings))
+                      tuple(settings), claims)
 
 
 def table2(p: Preset) -> Experiment:
     entries = tuple(_learned(m, m, ModelJob(m, partial=True)) for m in ("conv_onet", "nkf"))
+    setting = Setting("table2/partial", InputSpec(1000, partial=True), p.categories, entries, p.per_category)
+    claim = Claim("completion_iou", "On completion NKF has a better IoU than Conv-OccNet.",
+                  _paper_pair(paper.TABLE2, "nkf", "conv_onet"), _versus(setting, "nkf"))
     return Experiment("table2", "Completion from partial clouds, one model over all categories (Tables 2 and 9)",
-                      (Setting("table2/partial", InputSpec(1000, partial=True), p.categories, entries,
-                               p.per_category),))
+                      (setting,), (claim,))
 
 
 def table3(p: Preset) -> Experiment:
@@ -215,9 +260,18 @@ def table3(p: Preset) -> Experiment:
     unseen = tuple(c for c in UNSEEN if c in p.categories)
     entries = [Entry("ns", "ns")]
     entries += [_learned(m, m, ModelJob(m, categories=seen)) for m in ("onet", "conv_onet", "conv_onet_pm", "nkf")]
+    setting = Setting("table3/unseen", InputSpec(1000), unseen, tuple(entries), p.per_category,
+                      {"train_categories": seen})
+    claims = (
+        Claim("unseen_small_drop", "Out of category NKF's IoU drops by about 1 % against the all-category model "
+              "on the same shapes (here: by less than 2 %).", f"Table 3: {100 * paper.TABLE3['nkf']['iou'][1]:+.1f} %",
+              (Comparison(Cell(setting.experiment, "nkf"), Cell("table1/noise=0", "nkf"), relative=True),),
+              threshold=-0.02),
+        Claim("unseen_best", "Out of category NKF stays best, Neural Splines included.",
+              _paper_pair(paper.TABLE3, "nkf", "ns"), _versus(setting, "nkf")),
+    )
     return Experiment("table3", "Out-of-category generalisation: trained on 6 categories, tested on the other 7",
-                      (Setting("table3/unseen", InputSpec(1000), unseen, tuple(entries), p.per_category,
-                               {"train_categories": seen}),))
+                      (setting,), claims)
 
 
 def table4(p: Preset) -> Experiment:
@@ -232,8 +286,13 @@ def table4(p: Preset) -> Experiment:
         _learned("nkf", "nkf", ModelJob("nkf", categories=room, n_points=t, walls="none")),
     )
     trained = "" if t == n else f" (learned models trained at {t})"
-    return Experiment("table4", f"Scenes: synthetic rooms, {n} input points{trained}", (
-        Setting("table4/rooms", InputSpec(n), room, entries, p.rooms, {"points": n, "train_points": t}),))
+    setting = Setting("table4/rooms", InputSpec(n), room, entries, p.rooms, {"points": n, "train_points": t})
+    claim = Claim("scenes_half_chamfer", "On scenes NKF's Chamfer distance is about half that of the next best "
+                  "method (here: at least 40 % lower than every other).",
+                  "Table 4 (ScanNet): Chamfer " + ", ".join(f"{k} {v['chamfer']:.3f}" for k, v in paper.TABLE4.items()),
+                  tuple(Comparison(c.a, c.b, "chamfer_l1", relative=True) for c in _versus(setting, "nkf")),
+                  threshold=0.4)
+    return Experiment("table4", f"Scenes: synthetic rooms, {n} input points{trained}", (setting,), (claim,))
 
 
 def table5(p: Preset) -> Experiment:
@@ -243,15 +302,25 @@ def table5(p: Preset) -> Experiment:
             job = ModelJob("nkf", overrides=() if d == 16 else (("backbone.features", d),),
                            l1_weight=None if with_l1 else 0.0, tag=ABLATION)
             entries.append(_learned(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", "nkf", job))
+    key = "table5/ablation"
+    claim = Claim("l1_helps", "The L1 surface loss improves IoU at every feature dimension.",
+                  "Table 5: " + ", ".join(f"d={d} {paper.TABLE5[True][d] - paper.TABLE5[False][d]:+.3f}"
+                                          for d in FEATURE_DIMS),
+                  tuple(Comparison(Cell(key, f"nkf_d{d}_l1"), Cell(key, f"nkf_d{d}_nol1")) for d in FEATURE_DIMS))
     return Experiment("table5", "Ablation: feature dimension x L1 surface loss (mean IoU; 8 models, equal budgets)", (
-        Setting("table5/ablation", InputSpec(1000), p.categories, tuple(entries), p.per_category),))
+        Setting(key, InputSpec(1000), p.categories, tuple(entries), p.per_category),), (claim,))
 
 
 def table6(p: Preset) -> Experiment:
     entries = (_learned("nkf_chairs", "nkf", ModelJob("nkf", categories=("chair",))),
                _learned("nkf", "nkf", ModelJob("nkf")))
+    key = "table6/chairs"
+    claim = Claim("chairs_only_close", "A model trained only on chairs is only slightly worse than the "
+                  "all-category model (here: by less than 0.03 IoU).",
+                  f"Table 6: {paper.TABLE6['chairs_only']['mean']['iou']:.3f} against {paper.TABLE6['all']['mean']['iou']:.3f}",
+                  (Comparison(Cell(key, "nkf_chairs"), Cell(key, "nkf")),), threshold=-0.03)
     return Experiment("table6", "A model trained only on chairs vs the all-category model", (
-        Setting("table6/chairs", InputSpec(1000), p.categories, entries, p.per_category),))
+        Setting(key, InputSpec(1000), p.categories, entries, p.per_category),), (claim,))
 
 
 def fig9(p: Preset) -> Experiment:
@@ -264,7 +333,12 @@ def fig9(p: Preset) -> Experiment:
                 entries.append(_learned(m, m, ModelJob(m, n_points=n)))
         settings.append(Setting(f"fig9/points={n}", InputSpec(n), p.categories, tuple(entries),
                                 p.fig9_per_category, {"points": n}))
-    return Experiment("fig9", "IoU against the number of input points (Fig. 9)", tuple(settings))
+    claim = Claim("density_generalises", "NKF trained at 1k points does as well at other densities as NKF "
+                  "trained at each (here: within 0.03 IoU).", "Fig. 9: the two curves nearly coincide",
+                  tuple(Comparison(Cell(s.experiment, "nkf-1k"), Cell(s.experiment, "nkf")) for s in settings
+                        if any(e.label == "nkf" for e in s.entries)), test="within", threshold=0.03)
+    return Experiment("fig9", "IoU against the number of input points (Fig. 9)", tuple(settings),
+                      (claim,) if claim.comparisons else ())
 
 
 def weighted(p: Preset) -> Experiment:
@@ -274,8 +348,12 @@ def weighted(p: Preset) -> Experiment:
                    _learned("nkf_weighted", "nkf", ModelJob("nkf", (("weighted", True),), noise=noise)))
         settings.append(Setting(f"weighted/noise={noise:g}", InputSpec(1000, noise=noise), p.categories, entries,
                                 p.per_category, {"noise": noise}))
+    claim = Claim("weights_filter_noise", "Learned point weights (eq. 13) give smoother surfaces under noise than "
+                  "the unweighted fit (measured by normal consistency).", "Fig. 5/10: qualitative",
+                  tuple(Comparison(Cell(s.experiment, "nkf_weighted"), Cell(s.experiment, "nkf"), "normal_consistency")
+                        for s in settings))
     return Experiment("weighted", "Weighted vs unweighted kernel ridge regression under noise (Fig. 5/10)",
-                      tuple(settings))
+                      tuple(settings), (claim,))
 
 
 BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "table4": table4, "table5": table5,

@@ -44,8 +44,6 @@ numbers, not a statement in the paper.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 PAPER = "Williams, Gojcic et al., Neural Fields as Learnable Kernels for 3D Reconstruction, CVPR 2022"
 
 MeanStd = tuple[float, float]
@@ -491,40 +489,3 @@ TABLE9: Table9 = {
         "mean": {"iou": 0.819, "chamfer": 0.077, "normal_consistency": 0.907, "fscore": 0.875},
     },
 }
-
-
-class Claim(NamedTuple):
-    """One of the paper's main claims, with the table or figure backing it."""
-
-    id: str
-    table: str
-    text: str
-
-
-CLAIMS: tuple[Claim, ...] = (
-    Claim("recon_beats_baselines", "Table 1",
-          "NKF beats every baseline on IoU, Chamfer and normal consistency at every noise level."),
-    Claim("recon_near_95_iou", "Table 1",
-          "NKF reaches about 95% IoU on noise-free reconstruction (0.949)."),
-    Claim("recon_beats_neural_splines", "Table 1",
-          "Learning the kernel improves on Neural Splines' fixed kernel: noise-free IoU 0.864 -> 0.949."),
-    Claim("completion_better_iou", "Table 2",
-          "On completion NKF has clearly better IoU than Conv-OccNet (0.819 vs 0.770) "
-          "with on-par Chamfer and normal consistency."),
-    Claim("out_of_category_small_drop", "Table 3",
-          "Out of category NKF's IoU drops by about 1% while the learned baselines drop by 5-20%, "
-          "and NKF stays best on every metric."),
-    Claim("scenes_half_chamfer", "Table 4",
-          "On ScanNet scenes NKF's Chamfer distance is about half that of the next best method."),
-    Claim("l1_loss_helps", "Table 5",
-          "The L1 surface loss improves IoU at every feature dimension, and small feature "
-          "dimensions already work well."),
-    Claim("chairs_only_slightly_worse", "Table 6",
-          "A model trained only on chairs is only slightly worse on the other categories "
-          "than the model trained on all categories."),
-    Claim("density_generalisation", "Fig. 9",
-          "NKF does well on sparse and dense inputs and does not degrade when tested at "
-          "densities other than the training one."),
-    Claim("learned_weights_filter_noise", "Fig. 5/10",
-          "Learned per-point weights filter input noise better than ridge regularisation alone."),
-)

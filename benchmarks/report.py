@@ -24,7 +24,8 @@ import trimesh
 
 from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
-from benchmarks.experiments import FEATURE_DIMS, NOISE_LEVELS, SEEN, UNSEEN
+from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
+from benchmarks.experiments import FEATURE_DIMS, NOISE_LEVELS, PRESETS, SEEN, UNSEEN, Experiment, experiments
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import Stat, common_cases, group, per_category, ranks, stat, summarise
@@ -60,10 +61,9 @@ def digits(metric: str) -> int:
 
 @dataclass
 class Page:
-    """Sections as they are written, plus what the claims and footer need."""
+    """Sections as they are written, plus what the footer needs."""
 
     sections: list[str]
-    claims: list[tuple[str, str, str]]  # (claim, verdict, evidence)
     missing: list[str]
     figures: int = 0
     compute: list[dict[str, Any]] = field(default_factory=list)  # the lines of compute.jsonl
@@ -74,8 +74,9 @@ def _stat_cell(s: Stat, metric: str, rank: int | None) -> str:
         return "<td class='na'>not run</td>"
     d = digits(metric)
     best = " class='best'" if rank == 1 else ""
+    interval = f"[{fmt(s.low, d)}, {fmt(s.high, d)}]" if np.isfinite(s.low) else f"n = {s.n}: no interval"
     return (f"<td{best}>{fmt(s.mean, d)}<span class='sd'> ± {fmt(s.std, d)}</span>"
-            f"<div class='ci'>[{fmt(s.low, d)}, {fmt(s.high, d)}] · #{rank or '–'}</div></td>")
+            f"<div class='ci'>{interval} · #{rank or '–'}</div></td>")
 
 
 def method_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], metrics: Sequence[str],
@@ -164,26 +165,9 @@ def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: P
     return "".join(out)
 
 
-def _verdict(ok: bool | None) -> str:
-    return "not run" if ok is None else ("supported" if ok else "not supported")
-
-
-CLAIM = {
-    "table2": "NKF completes partial clouds with a better IoU than Conv-OccNet (paper 0.819 vs 0.770).",
-    "table3": "Out of category, NKF loses about 1 % IoU while learned baselines lose 5-20 % (Table 3).",
-    "table4": "On scenes NKF has the lowest Chamfer distance, about half the next best (Table 4).",
-    "table5": "The L1 surface loss helps at every feature dimension (Table 5).",
-    "table6": "A chairs-only model is only slightly worse than the all-category model (paper IoU 0.929 vs "
-              "0.949; here 'slightly' = less than 0.05).",
-    "fig9": "NKF trained at 1k points does about as well at other densities as NKF trained at each density "
-            "(Fig. 9; here 'about' = within 0.03 IoU).",
-}
-
-
-def _absent(page: Page, what: str, claim: str) -> str:
-    """Record a section without rows: listed as not run, and its claim as not checked."""
+def _absent(page: Page, what: str) -> str:
+    """Record a section without rows: listed as not run."""
     page.missing.append(what)
-    page.claims.append((CLAIM[claim], "not run", ""))
     return ""
 
 
@@ -192,7 +176,6 @@ def _absent(page: Page, what: str, claim: str) -> str:
 def section_table1(groups, page: Page) -> str:
     labels = ("spsr", "onet", "conv_onet", "conv_onet_pm", "ns", "nkf")
     parts = []
-    wins = []
     for noise in NOISE_LEVELS:
         exp = groups.get(f"table1/noise={noise:g}")
         if not exp:
@@ -200,41 +183,21 @@ def section_table1(groups, page: Page) -> str:
             continue
         ref = {m: {k: v[0] for k, v in paper.TABLE1[noise][m].items()} for m in paper.TABLE1[noise]}
         parts.append(method_table(exp, labels, TABLE_METRICS, ref, f"noise σ = {noise:g}"))
-        cases = common_cases(exp, labels)
-        iou = {lab: _mean(cases.get(lab, []), "iou") for lab in labels}
-        others = [v for k, v in iou.items() if k != "nkf" and np.isfinite(v)]
-        if np.isfinite(iou.get("nkf", np.nan)) and others:
-            wins.append((noise, iou["nkf"] > max(others), iou["nkf"], max(others), iou.get("ns", np.nan)))
         per_ref = {m: {c: v["iou"] for c, v in paper.TABLE8[noise][m].items()} for m in paper.TABLE8[noise]}
         parts.append("<details><summary>per category IoU (Table 8)</summary>"
                      + category_table(exp, labels, "iou", per_ref, f"IoU per category, noise σ = {noise:g}")
                      + "</details>")
         if noise == 0.0:
             parts.append(viewers(exp, labels, page, 2))
-    ok = all(w[1] for w in wins) if wins else None
-    verdict = _verdict(ok)
-    if ok and len(wins) < len(NOISE_LEVELS):
-        verdict = "supported so far"  # the noise levels not run yet may still disagree
-    evidence = "; ".join(f"σ={n:g}: NKF {a:.3f} vs best other {b:.3f} (NS {c:.3f})" for n, _, a, b, c in wins)
-    evidence += "".join(f"; σ={n:g}: not run" for n in NOISE_LEVELS if n not in {w[0] for w in wins})
-    page.claims.append(("NKF has the best IoU of all methods at every noise level (Table 1; paper: 0.949 / "
-                        "0.914 / 0.883 vs next best 0.864 / 0.847 / 0.866).", verdict, evidence))
-    ns_win = [w for w in wins if w[0] == 0.0]
-    page.claims.append(("NKF improves on Neural Splines' IoU from 1k noise-free points (paper 0.949 vs 0.864).",
-                        _verdict(ns_win[0][2] > ns_win[0][4] if ns_win else None),
-                        f"NKF {ns_win[0][2]:.3f} vs NS {ns_win[0][4]:.3f}" if ns_win else ""))
     return "".join(parts)
 
 
 def section_table2(groups, page: Page) -> str:
     exp = groups.get("table2/partial")
     if not exp:
-        return _absent(page, "Table 2 (completion)", "table2")
+        return _absent(page, "Table 2 (completion)")
     labels = ("conv_onet", "nkf")
     ref = {m: {k: v[0] for k, v in paper.TABLE2[m].items()} for m in paper.TABLE2}
-    cases = common_cases(exp, labels)
-    a, b = _mean(cases.get("nkf", []), "iou"), _mean(cases.get("conv_onet", []), "iou")
-    page.claims.append((CLAIM["table2"], _verdict(a > b if np.isfinite(a) and np.isfinite(b) else None), f"NKF {a:.3f} vs {b:.3f}"))
     per_ref = {"conv_onet": {c: v["iou"] for c, v in paper.TABLE9["conv_onet_pm"].items()},
                "nkf": {c: v["iou"] for c, v in paper.TABLE9["nkf"].items()}}
     return (method_table(exp, labels, TABLE_METRICS, ref, "partial input (≤ 50 % of the surface)")
@@ -247,7 +210,7 @@ def section_table2(groups, page: Page) -> str:
 def section_table3(groups, page: Page) -> str:
     exp = groups.get("table3/unseen")
     if not exp:
-        return _absent(page, "Table 3 (out of category)", "table3")
+        return _absent(page, "Table 3 (out of category)")
     labels = ("onet", "conv_onet", "conv_onet_pm", "ns", "nkf")
     all_cat = groups.get("table1/noise=0", {})
     cats = {r.category for rows in exp.values() for r in rows}
@@ -267,13 +230,6 @@ def section_table3(groups, page: Page) -> str:
              "shapes</caption><thead><tr><th>method</th><th>IoU</th><th>all-category model</th><th>change</th>"
              "<th class='paper'>paper IoU</th><th class='paper'>paper change</th></tr></thead><tbody>"
              + "".join(rows) + "</tbody></table>")
-    learned = [drops[k] for k in ("onet", "conv_onet", "conv_onet_pm") if np.isfinite(drops[k])]
-    ok = None
-    if np.isfinite(drops["nkf"]) and learned:
-        # as the paper states it: NKF keeps more of its IoU than every learned baseline, and loses under 5 %
-        ok = drops["nkf"] >= max(learned) and drops["nkf"] > -0.05
-    page.claims.append((CLAIM["table3"], _verdict(ok), "; ".join(f"{name(k)} {100 * v:.1f} %" for k, v in drops.items()
-                                                if np.isfinite(v))))
     ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
     return (table + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
             + f"<p class='note'>trained on {E(', '.join(SEEN))}; tested on "
@@ -286,15 +242,10 @@ def section_table3(groups, page: Page) -> str:
 def section_table4(groups, page: Page) -> str:
     exp = groups.get("table4/rooms")
     if not exp:
-        return _absent(page, "Table 4 (scenes)", "table4")
+        return _absent(page, "Table 4 (scenes)")
     labels = ("conv_onet_walls", "conv_onet_no_walls", "spsr", "ns", "nkf")
     ref = {lab: {"chamfer": v.get("chamfer"), "normal_consistency": v.get("normal_consistency")}
            for lab, v in paper.TABLE4.items()}
-    cases = common_cases(exp, labels)
-    cd = {lab: _mean(cases.get(lab, []), "chamfer_l1") for lab in labels}
-    others = [v for k, v in cd.items() if k != "nkf" and np.isfinite(v)]
-    ok = (cd["nkf"] < min(others)) if np.isfinite(cd.get("nkf", np.nan)) and others else None
-    page.claims.append((CLAIM["table4"], _verdict(ok), ", ".join(f"{name(k)} {v:.4f}" for k, v in cd.items() if np.isfinite(v))))
     points = next(iter(exp.values()))[0].input.get("n_points")
     return (method_table(exp, labels, ("chamfer_l1", "normal_consistency", "iou", "fscore_1"), ref,
                          f"synthetic rooms, {points} input points (paper: ScanNet, 10 000)")
@@ -304,23 +255,16 @@ def section_table4(groups, page: Page) -> str:
 def section_table5(groups, page: Page) -> str:
     exp = groups.get("table5/ablation")
     if not exp:
-        return _absent(page, "Table 5 (ablation)", "table5")
+        return _absent(page, "Table 5 (ablation)")
     labels = [f"nkf_d{d}_{s}" for s in ("nol1", "l1") for d in FEATURE_DIMS]
     cases = common_cases(exp, labels)
-    rows, helped = [], []
+    rows = []
     for with_l1 in (False, True):
         cells = []
         for d in FEATURE_DIMS:
             v = _mean(cases.get(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", []), "iou")
             cells.append(f"<td>{fmt(v)}</td><td class='paper'>{fmt(paper.TABLE5[with_l1][d])}</td>")
         rows.append(f"<tr><th>{'with' if with_l1 else 'without'} L1</th>{''.join(cells)}</tr>")
-    for d in FEATURE_DIMS:
-        a = _mean(cases.get(f"nkf_d{d}_l1", []), "iou")
-        b = _mean(cases.get(f"nkf_d{d}_nol1", []), "iou")
-        if np.isfinite(a) and np.isfinite(b):
-            helped.append((d, a > b, a, b))
-    page.claims.append((CLAIM["table5"], _verdict(all(h[1] for h in helped) if helped else None),
-                        "; ".join(f"d={d}: {a:.3f} vs {b:.3f}" for d, _, a, b in helped)))
     head = "".join(f"<th>d = {d}</th><th class='paper'>paper</th>" for d in FEATURE_DIMS)
     return (f"<table><caption>mean IoU</caption><thead><tr><th></th>{head}</tr></thead>"
             f"<tbody>{''.join(rows)}</tbody></table>")
@@ -329,14 +273,10 @@ def section_table5(groups, page: Page) -> str:
 def section_table6(groups, page: Page) -> str:
     exp = groups.get("table6/chairs")
     if not exp:
-        return _absent(page, "Table 6 (chairs only)", "table6")
+        return _absent(page, "Table 6 (chairs only)")
     labels = ("nkf_chairs", "nkf")
     ref = {"nkf_chairs": {c: v["iou"] for c, v in paper.TABLE6["chairs_only"].items()},
            "nkf": {c: v["iou"] for c, v in paper.TABLE6["all"].items()}}
-    cases = common_cases(exp, labels)
-    a, b = _mean(cases.get("nkf_chairs", []), "iou"), _mean(cases.get("nkf", []), "iou")
-    ok = (b - a) < 0.05 if np.isfinite(a) and np.isfinite(b) else None
-    page.claims.append((CLAIM["table6"], _verdict(ok), f"{a:.3f} vs {b:.3f}"))
     return (category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page))
 
 
@@ -398,17 +338,11 @@ def section_fig9(groups, page: Page) -> str:
         for lab, rows in cases.items():
             series.setdefault(lab, []).append((n, _mean(rows, "iou")))
     if not series:
-        return _absent(page, "Fig. 9 (density sweep)", "fig9")
+        return _absent(page, "Fig. 9 (density sweep)")
     for lab, pts in series.items():  # at 1000 points the model trained at each density is the 1k model
         at = dict(series.get(f"{lab}-1k", []))
         if 1000 in at and 1000 not in dict(pts):
             pts.append((1000, at[1000]))
-    own = dict(series.get("nkf", []))
-    fixed = dict(series.get("nkf-1k", []))
-    shared = sorted(set(own) & set(fixed))
-    gap = max((abs(own[n] - fixed[n]) for n in shared), default=float("nan"))
-    page.claims.append((CLAIM["fig9"], _verdict(gap < 0.03 if np.isfinite(gap) else None),
-                        f"largest gap {gap:.3f} over {shared}" if shared else "no density with both models"))
     ns = sorted({n for pts in series.values() for n, _ in pts})
     rows = ""
     for lab, pts in sorted(series.items()):
@@ -421,23 +355,13 @@ def section_fig9(groups, page: Page) -> str:
 
 
 def section_weighted(groups, page: Page) -> str:
-    parts, wins = [], []
+    parts = []
     for noise in NOISE_LEVELS[1:]:
         exp = groups.get(f"weighted/noise={noise:g}")
-        if not exp:
-            continue
-        labels = ("nkf", "nkf_weighted")
-        parts.append(method_table(exp, labels, TABLE_METRICS, None, f"noise σ = {noise:g}"))
-        cases = common_cases(exp, labels)
-        wins.append((noise, _mean(cases.get("nkf_weighted", []), "normal_consistency"),
-                     _mean(cases.get("nkf", []), "normal_consistency")))
+        if exp:
+            parts.append(method_table(exp, ("nkf", "nkf_weighted"), TABLE_METRICS, None, f"noise σ = {noise:g}"))
     if not parts:
         page.missing.append("weighted vs unweighted")
-    valid = [w for w in wins if np.isfinite(w[1]) and np.isfinite(w[2])]
-    page.claims.append(("Learned point weights (eq. 13) give smoother surfaces under noise than the unweighted fit "
-                        "(Fig. 5/10; measured here by normal consistency).",
-                        _verdict(all(a > b for _, a, b in valid) if valid else None),
-                        "; ".join(f"σ={n:g}: {a:.3f} vs {b:.3f}" for n, a, b in valid)))
     return "".join(parts)
 
 
@@ -461,8 +385,8 @@ table{border-collapse:collapse;margin:10px 0;font-size:13px}caption{text-align:l
 th,td{border:1px solid #ddd;padding:3px 7px;text-align:right;vertical-align:top}th{background:#f6f6f6}
 tbody th{text-align:left}.paper{color:#666;background:#fafafa}.best{font-weight:700;background:#eaf6ea}
 .sd{color:#888;font-size:11px}.ci{color:#999;font-size:10px}.na{color:#aaa}.note{color:#555;font-size:12px}
-.claims td,.claims th{text-align:left}.supported{color:#17692a;font-weight:600}.not-supported{color:#a11;font-weight:600}
-.not-run{color:#888}.supported-so-far{color:#6a7a1a;font-weight:600}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:820px;height:auto}
+.claims td,.claims th{text-align:left}.supported{color:#17692a;font-weight:600}.contradicted{color:#a11;font-weight:600}
+.inconclusive{color:#8a6d00;font-weight:600}.not-run{color:#888}.budget-limited{font-style:italic}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:820px;height:auto}
 footer{margin-top:30px;font-size:12px;color:#555;border-top:1px solid #ccc}
 """
 
@@ -546,6 +470,47 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
             f"<h3>Not run</h3><ul>{missing}</ul><p>{E(PROCEDURAL)}</p><p>Paper: {E(paper.PAPER)}</p></footer>")
 
 
+CLAIMS_NOTE = (f"Each effect is a class mean over the shapes both sides have, with a 95 % BCa bootstrap interval "
+               f"(shapes resampled in pairs, within their category where each has two or more). Supported: the whole interval is on the claimed side of the threshold; "
+               f"contradicted: on the other side; inconclusive: it straddles the threshold, or fewer than "
+               f"{MIN_SHAPES} shapes pair up. Budget-limited: a model behind the claim has not converged "
+               f"(under a decayed step size, the last quarter of its training gained less than 0.005 validation "
+               f"IoU), so the verdict may measure our training budget rather than the method.")
+
+
+def experiments_of(plan: dict[str, Any]) -> list[Experiment]:
+    """The experiment definitions of the plan's preset (`quick`'s when the rows came without a plan)."""
+    preset = PRESETS.get(plan.get("preset", {}).get("name", "quick"), PRESETS["quick"])
+    return experiments(preset)
+
+
+def convergence_of(exps: Sequence[Experiment], plan: dict[str, Any]) -> dict[Cell, bool | None]:
+    """Whether the model behind each learned cell converged (None: unknown, e.g. an older checkpoint)."""
+    jobs = plan.get("jobs", {})
+    return {Cell(s.experiment, e.label): jobs.get(e.job.key, {}).get("converged")
+            for exp in exps for s in exp.settings for e in s.entries if e.job is not None}
+
+
+def claims_table(exps: Sequence[Experiment], groups, plan: dict[str, Any]) -> str:
+    """Every experiment's claims with their verdicts on ``groups`` (rows by setting, then label)."""
+    cells = {Cell(setting, label): rows for setting, by_label in groups.items() for label, rows in by_label.items()}
+    converged = convergence_of(exps, plan)
+    body = []
+    for exp in exps:
+        for claim in exp.claims:
+            verdict = check(claim, cells, converged)
+            lines = evidence(verdict).splitlines()
+            shown = E(lines[0]) if lines else ""
+            more = (f"<details><summary>{len(lines) - 1} more</summary>{'<br>'.join(E(x) for x in lines[1:])}</details>"
+                    if len(lines) > 1 else "")
+            css = verdict.verdict.replace(" ", "-") + (" budget-limited" if verdict.budget_limited else "")
+            body.append(f"<tr id='claim-{E(claim.id)}'><td>{E(claim.text)}</td><td class='paper'>{E(claim.paper)}</td>"
+                        f"<td class='{css}'>{E(verdict.label)}</td><td>{shown}{more}</td></tr>")
+    return (f"<p class='note'>{E(CLAIMS_NOTE)}</p><table class='claims'><thead><tr><th>claim</th>"
+            f"<th class='paper'>paper</th><th>verdict</th><th>our effects</th></tr></thead>"
+            f"<tbody>{''.join(body)}</tbody></table>")
+
+
 def read_plan(path: Path) -> dict[str, Any]:
     """The plan.json ``reproduce`` wrote ({} when there is none); ValueError naming the file if it is not one."""
     if not path.is_file():
@@ -575,7 +540,7 @@ def build_report(results: Path, out: Path) -> Path:
         raise ValueError(f"{db}: holds no result rows")
     plan = read_plan(db.parent / "plan.json")
     groups = group(rows)
-    page = Page([], [], [])
+    page = Page([], [])
     compute_path = db.parent / "compute.jsonl"
     if compute_path.is_file():
         page.compute = _compute_lines(compute_path)
@@ -592,15 +557,13 @@ def build_report(results: Path, out: Path) -> Path:
         page.sections.append(f"<section><h2>{E(key)}</h2>{method_table(exp, labels, TABLE_METRICS)}"
                              f"{category_table(exp, labels, 'iou')}{viewers(exp, labels, page)}</section>")
         toc.append(f"<li>{E(key)}</li>")
-    claims = "".join(f"<tr><td>{E(c)}</td><td class='{v.replace(' ', '-')}'>{E(v)}</td><td>{E(ev)}</td></tr>"
-                     for c, v, ev in page.claims)
+    claims = claims_table(experiments_of(plan), groups, plan)
     doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>NKF reproduction leaderboard</title>"
            f"<script>{error_hook_script()}</script><style>{STYLE}</style></head><body>"
            f"<h1>Neural Kernel Fields: reproduction leaderboard</h1>"
-           f"<p class='banner'>{E(PROCEDURAL)} Cells: class mean ± std over shapes, [95 % bootstrap interval] · "
-           f"rank; grey columns are the paper's numbers.</p><ul>{''.join(toc)}</ul>"
-           f"<section id='claims'><h2>The paper's claims, checked on this run</h2><table class='claims'><thead><tr>"
-           f"<th>claim</th><th>verdict</th><th>our numbers</th></tr></thead><tbody>{claims}</tbody></table></section>"
+           f"<p class='banner'>{E(PROCEDURAL)} Cells: class mean ± std over shapes, [95 % bootstrap interval; "
+           f"none below {MIN_SHAPES} shapes] · rank; grey columns are the paper's numbers.</p><ul>{''.join(toc)}</ul>"
+           f"<section id='claims'><h2>The paper's claims, checked on this run</h2>{claims}</section>"
            f"{''.join(page.sections)}{_footer(rows, plan, page)}<script>{viewer_script()}</script></body></html>")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -27,6 +27,7 @@ from typing import Any
 
 import torch
 
+from benchmarks import zoo
 from benchmarks.experiments import ABLATION, ModelJob, Preset, Setting, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
 from benchmarks.runner import RunConfig, run
@@ -34,7 +35,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import SplitCounts, build_dataset
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
-from nkf.learned import config_from_dict, config_with_overrides
+from nkf.learned import config_with_overrides
 from nkf.train import TrainConfig, train, train_seconds
 
 Log = Callable[[str], None]
@@ -65,8 +66,9 @@ def record_compute(paths: Paths, kind: str, what: str, seconds: float, **extra: 
 def checkpoint_summary(path: Path) -> dict[str, Any]:
     """What plan.json says of a checkpoint: where, whether shipped, its steps and optimiser-step seconds."""
     meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
-    return {"checkpoint": str(path), "shipped": path.parent == CHECKPOINTS, "steps": meta.get("steps"),
-            "train_seconds": train_seconds(path), "val_iou": meta.get("val_iou")}
+    return {"checkpoint": str(path), "shipped": CHECKPOINTS in path.parents, "steps": meta.get("steps"),
+            "train_seconds": train_seconds(path), "val_iou": meta.get("val_iou"),
+            "converged": meta.get("convergence", {}).get("converged")}
 
 
 def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> None:
@@ -103,26 +105,48 @@ def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init
 
 
 def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
-    """The shipped checkpoint that was trained exactly as ``job`` asks (on `quick`), if any."""
-    path = CHECKPOINTS / f"{job.model}.pt"
-    if not preset.shipped or not path.is_file() or job.walls != "random" or job.tag:
+    """The checkpoint that stands in for ``job``: its zoo entry, else the legacy shipped one trained as it asks."""
+    if not preset.shipped or job.tag:
         return None
-    meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
-    stored = meta["train_config"]
-    spec = MODELS[job.model]
-    wanted_l1 = spec.l1_weight if job.l1_weight is None else job.l1_weight
-    same = (meta["model"] == job.model
-            # fields added after the checkpoint was written take their defaults, as when it is loaded
-            and config_from_dict(spec.config_type, meta["model_config"]) == model_config(job)
-            and tuple(stored["categories"]) == job.categories and stored["noise"] == job.noise
-            and stored["partial"] == job.partial and stored["n_points"] == job.n_points
-            and stored["l1_weight"] == wanted_l1)
-    return path if same else None
+    entry = zoo.checkpoint(job)
+    if entry is not None:
+        return entry
+    path = CHECKPOINTS / f"{job.model}.pt"
+    if not path.is_file() or job.walls != "random":
+        return None
+    return path if zoo.matches(path, job) else None
 
 
-def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log: Log) -> Path:
-    """The checkpoint of ``job``: shipped, already trained, or trained now (resuming a killed run)."""
-    shipped = shipped_match(job, preset)
+def zoo_data(job: ModelJob, paths: Paths, log: Log) -> None:
+    """Build (or finish) the zoo dataset ``job`` trains on, for ``--retrain``."""
+    target = zoo.dataset_of(job, paths.objects.parent)
+    config = DATA_PRESETS[zoo.DATASET]
+    if job.walls == "none":
+        config = dataclasses.replace(config, categories=(), objects=SplitCounts(), walls="none",
+                                     rooms=SplitCounts(config.rooms.train, config.rooms.val, 0))
+    summary = build_dataset(target, config)
+    log(f"data {target}: {summary.built} built, {summary.existing} present")
+    if summary.failures:
+        raise RuntimeError(f"{target}: {len(summary.failures)} shapes failed: {summary.failures[0]}")
+
+
+def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log: Log, retrain: bool = False) -> Path:
+    """The checkpoint of ``job``: from the zoo (or shipped), already trained, or trained now (resuming a killed run).
+
+    retrain: train zoo jobs from scratch with the zoo's recipe and data instead of using the zoo's weights.
+    """
+    if retrain and job.key in zoo.zoo_jobs():
+        folder = paths.out / "models" / (job.key + ",zoo-recipe")
+        if not (folder / "model.pt").is_file():
+            zoo_data(job, paths, log)
+            config = zoo.train_config(job, paths.objects.parent, threads)
+            log(f"train {folder.name} ({config.steps} steps of {config.batch_shapes} shapes, the zoo recipe)")
+            torch.manual_seed(0)
+            resumed, start = (folder / "last.pt").is_file(), time.perf_counter()
+            train(MODELS[job.model].build(model_config(job)), job.model, model_config(job), config, folder)
+            record_compute(paths, "train", folder.name, time.perf_counter() - start, steps=config.steps, resumed=resumed)
+        return folder / "model.pt"
+    shipped = None if retrain else shipped_match(job, preset)
     if shipped is not None:
         return shipped
     base = finetune_base(job) if preset.finetune_steps else None
@@ -130,7 +154,7 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     final = folder / "model.pt"
     if final.is_file():
         return final
-    init = ensure_model(base, preset, paths, threads, log) if base else None
+    init = ensure_model(base, preset, paths, threads, log, retrain) if base else None
     config = train_config(job, preset, paths, threads, init)
     log(f"train {folder.name} ({config.steps} steps{f' from {init}' if init else ''})")
     torch.manual_seed(0)
@@ -166,8 +190,11 @@ def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dic
 
 
 def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
-              log: Log = print) -> dict[str, Any]:
-    """Data, models and rows for the experiments ``names`` (default all); returns the plan written."""
+              log: Log = print, retrain: bool = False) -> dict[str, Any]:
+    """Data, models and rows for the experiments ``names`` (default all); returns the plan written.
+
+    retrain: train the zoo's jobs from scratch with its recipe (see :func:`ensure_model`).
+    """
     exps = experiments(preset, names)
     needed = jobs(exps)
     plan_jobs = {j.key: {"model": j.model, "overrides": dict(j.overrides), "categories": j.categories,
@@ -190,7 +217,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
         for setting in exp.settings:
             for entry in setting.entries:
                 if entry.job is not None and entry.job.key not in checkpoints:
-                    path = ensure_model(entry.job, preset, paths, threads, log)
+                    path = ensure_model(entry.job, preset, paths, threads, log, retrain)
                     checkpoints[entry.job.key] = path
                     plan["jobs"][entry.job.key] = checkpoint_summary(path)
                     write_plan()

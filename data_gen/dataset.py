@@ -90,6 +90,8 @@ PRESETS: dict[str, DatasetConfig] = {
     "smoke": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(2, 1, 2), rooms=SplitCounts(2, 1, 2)),
     "quick": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(48, 4, 10), rooms=SplitCounts(48, 4, 10)),
     "full": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(2000, 250, 500), rooms=SplitCounts(3750, 250, 1000)),
+    # the model zoo's training set: quick's validation and test shapes (the same ones), 100 training shapes per category
+    "zoo": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(100, 4, 10), rooms=SplitCounts(48, 4, 10)),
 }
 
 

@@ -236,9 +236,17 @@ def test_claims_of_tables_2_to_6():
     assert 0.0 < pn.TABLE6["all"]["mean"]["iou"] - pn.TABLE6["chairs_only"]["mean"]["iou"] < 0.03
 
 
-def test_claims_are_well_formed():
-    ids = [claim.id for claim in pn.CLAIMS]
-    assert len(ids) == len(set(ids))
-    for claim in pn.CLAIMS:
-        assert claim.id.isidentifier() and claim.id == claim.id.lower()
-        assert claim.table and claim.text
+def test_every_claim_compares_cells_that_the_experiments_define():
+    from benchmarks.experiments import PRESETS, experiments
+
+    for preset in PRESETS.values():
+        exps = experiments(preset)
+        defined = {(s.experiment, e.label) for exp in exps for s in exp.settings for e in s.entries}
+        ids = [claim.id for exp in exps for claim in exp.claims]
+        assert len(ids) == len(set(ids)) and len(ids) >= 10
+        for exp in exps:
+            for claim in exp.claims:
+                assert claim.id.isidentifier() and claim.text and claim.paper
+                for c in claim.comparisons:
+                    for cell in (c.a, c.b):
+                        assert cell is None or (cell.setting, cell.label) in defined, (preset.name, claim.id, cell)

@@ -21,12 +21,21 @@ def _row(experiment, method, category, shape, iou, status="ok", key=None):
 
 
 def test_stat_is_the_class_mean_with_an_interval_around_it():
-    rows = [_row("e", "m", "a", f"s{i}", v) for i, v in enumerate([0.9, 0.8, 0.7])]
-    rows += [_row("e", "m", "b", "t0", 0.1)]
+    rows = [_row("e", "m", "a", f"s{i}", v) for i, v in enumerate([0.9, 0.8, 0.7] * 4)]
+    rows += [_row("e", "m", "b", f"t{i}", v) for i, v in enumerate([0.1, 0.2])]
     s = stat(rows, "iou")
-    assert s.mean == pytest.approx((0.8 + 0.1) / 2)  # categories weigh equally
-    assert s.low <= s.mean <= s.high and s.low >= 0.4 - 1e-9 and s.high <= 0.5 + 1e-9
-    assert s.std == pytest.approx(np.std([0.9, 0.8, 0.7, 0.1]))
+    assert s.mean == pytest.approx((0.8 + 0.15) / 2)  # categories weigh equally
+    assert s.low < s.mean < s.high and s.low >= 0.4 and s.high <= 0.55
+    assert s.std == pytest.approx(np.std([0.9, 0.8, 0.7] * 4 + [0.1, 0.2]))
+
+
+def test_one_shape_per_category_widens_the_interval_instead_of_collapsing_it():
+    # resampling within categories of one shape each would collapse the interval onto the mean
+    many = stat([_row("e", "m", f"c{i}", "s0", 0.5 + 0.03 * i) for i in range(13)], "iou")
+    assert many.low < many.mean - 0.03 and many.high > many.mean + 0.03
+    # and too few shapes give no interval at all
+    few = stat([_row("e", "m", f"c{i}", "s0", v) for i, v in enumerate([0.9, 0.6, 0.8])], "iou")
+    assert few.mean == pytest.approx(0.7667, abs=1e-4) and np.isnan(few.low) and np.isnan(few.high)
 
 
 def test_ranks_follow_the_metric_direction_and_skip_missing():
@@ -53,11 +62,14 @@ def test_report_escapes_names_and_states_claims(tmp_path):
     assert "<script>alert(1)</script>" not in text and "&lt;script&gt;alert(1)&lt;/script&gt;" in text
     assert "chair<b>" not in text and "chair&lt;b&gt;" in text
     assert "custom&amp;run" in text and "custom&run<" not in text
-    # our NKF beats the other methods on these rows,
-    # and the sections without rows are listed as not run
-    # only the noise-free level has rows, so the every-noise-level claim is "supported so far"
-    assert "supported so far" in text and "σ=0.005: not run" in text
-    assert "Table 2 (completion)" in text and "not run" in text
+    # NKF beats the others on these two shapes, but two shapes are too few for a verdict
+    claim = text[text.index("id='claim-recon_first'"):]
+    claim = claim[:claim.index("</tr>")]
+    assert "class='inconclusive budget-limited'" in claim and "too few shapes for an interval" in claim
+    # and the sections without rows are listed as not run, their claims too
+    assert "Table 2 (completion)" in text
+    completion = text[text.index("id='claim-completion_iou'"):]
+    assert "class='not-run'" in completion[:completion.index("</tr>")]
     with pytest.raises(FileNotFoundError, match="no results.sqlite"):
         build_report(tmp_path / "missing", tmp_path / "r2")
 
@@ -100,13 +112,15 @@ def test_footer_names_each_models_budget_and_sums_recorded_compute(tmp_path):
     assert "model not trained yet: ns,x" in footer
 
 
-@pytest.mark.parametrize("conv_unseen, verdict", [(0.62, "not-supported"), (0.5, "supported")])
-def test_table3_claim_needs_nkf_to_lose_less_than_every_learned_baseline(tmp_path, conv_unseen, verdict):
+@pytest.mark.parametrize("unseen, verdict", [(0.885, "supported"), (0.80, "contradicted")])
+def test_table3_drop_claim_pairs_the_unseen_model_with_the_all_category_one(tmp_path, unseen, verdict):
+    rng = np.random.default_rng(0)
     with ResultStore(tmp_path / "results.sqlite") as store:
-        for method, seen, unseen in (("nkf", 0.9, 0.873), ("onet", 0.6, 0.3), ("conv_onet", 0.6, conv_unseen)):
-            store.put(_row("table1/noise=0", method, "sofa", "s0", seen))
-            store.put(_row("table3/unseen", method, "sofa", "s0", unseen))
+        for i in range(12):
+            seen = 0.9 + 0.02 * rng.standard_normal()
+            store.put(_row("table1/noise=0", "nkf", "sofa", f"s{i}", seen))
+            store.put(_row("table3/unseen", "nkf", "sofa", f"s{i}", seen * unseen / 0.9))
     text = build_report(tmp_path, tmp_path / "report").read_text()
-    claim = text[text.index("Out of category, NKF loses"):]
-    # NKF loses 3 %; a Conv-OccNet that gains (0.62) beats it, one that loses 17 % (0.5) does not
-    assert claim[:claim.index("</tr>")].count(f"class='{verdict}'") == 1
+    claim = text[text.index("id='claim-unseen_small_drop'"):]
+    # a 1.7 % drop on every shape is within the 2 % the claim allows; an 11 % drop is not
+    assert f"class='{verdict} budget-limited'" in claim[:claim.index("</tr>")]

@@ -1,0 +1,157 @@
+"""The model zoo: one training recipe per model, and the checkpoints it gave for the paper's jobs.
+
+The zoo's jobs are the models the `quick` experiments need (Tables 1-4 and 6, Fig. 9's 1k
+models, the weighted table).  Each is trained from scratch on the ``zoo`` dataset (the
+quick splits with 100 training shapes per category) with its model's :class:`Recipe`:
+several shapes per step, a linear warm-up, a cosine decay and EMA weights, validated on
+52 shapes.  A finished entry lives in ``checkpoints/zoo/<job key>/``:
+
+    model.pt       the weights (EMA) and their configs, as every trainer run writes them
+    history.csv    the run's curve; curves.png plots it, validation IoU also against CPU hours
+    entry.json     the command, steps, CPU hours, sha256 of model.pt and the convergence verdict
+
+``nkf-bench zoo train KEY`` trains (or resumes) a job into ``runs/zoo/KEY``;
+``nkf-bench zoo publish KEY`` copies a finished run into the zoo; ``nkf-bench zoo list``
+prints every job with its state.  ``reproduce`` uses a zoo entry for its job when the
+entry's meta matches the job, and ``reproduce --retrain`` trains the same recipe from scratch.
+The Table 5 ablation and the per-density Fig. 9 models are not in the zoo: they stay
+shorter, equal-budget runs, and the report labels them so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from benchmarks.experiments import ABLATION, PRESETS, ModelJob, experiments, jobs
+from benchmarks.methods import CHECKPOINTS, MODELS
+from data_gen.files import dumps_json, write_text_atomic
+from nkf.learned import config_from_dict, config_with_overrides
+from nkf.train import TIMING, TrainConfig, train_seconds
+
+ZOO = CHECKPOINTS / "zoo"
+DATASET = "zoo"  # the datagen preset the zoo trains on (data_gen.dataset.PRESETS)
+ENTRY = "entry.json"
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """How the zoo trains one model: budget, shapes per step, peak step size, warm-up, EMA decay, validation cadence."""
+
+    steps: int
+    batch_shapes: int
+    lr: float
+    warmup: int
+    ema: float
+    val_every: int
+    n_volume: int = 4000
+
+
+RECIPES: dict[str, Recipe] = {
+    "nkf": Recipe(steps=2000, batch_shapes=4, lr=1e-3, warmup=200, ema=0.999, val_every=250),
+    "conv_onet": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.999, val_every=500),
+    "conv_onet_pm": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.999, val_every=500),
+    "onet": Recipe(steps=4000, batch_shapes=32, lr=5e-4, warmup=200, ema=0.999, val_every=500, n_volume=2048),
+}
+
+
+def zoo_jobs() -> dict[str, ModelJob]:
+    """Every job of the zoo by key: what the quick experiments train, less the ablation and per-density models."""
+    quick = PRESETS["quick"]
+    per_density = {j.key for j in jobs(experiments(quick, ("fig9",))) if j.n_points != 1000}
+    return {j.key: j for j in jobs(experiments(quick)) if j.tag != ABLATION and j.key not in per_density}
+
+
+def dataset_of(job: ModelJob, data: Path) -> Path:
+    """The zoo dataset a job trains on (wall-free scene models: the rooms rebuilt without walls)."""
+    return Path(data) / (f"{DATASET}-rooms-nowalls" if job.walls == "none" else DATASET)
+
+
+def train_config(job: ModelJob, data: Path, threads: int = 2) -> TrainConfig:
+    """The zoo's TrainConfig of ``job``: its inputs, its model's recipe, a cosine schedule."""
+    recipe, spec = RECIPES[job.model], MODELS[job.model]
+    return TrainConfig(
+        dataset=str(dataset_of(job, data)), categories=job.categories, n_points=job.n_points, noise=job.noise,
+        partial=job.partial, steps=recipe.steps, batch_shapes=recipe.batch_shapes, lr=recipe.lr,
+        schedule="cosine", warmup=recipe.warmup, ema=recipe.ema, n_volume=recipe.n_volume,
+        l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight, val_every=recipe.val_every,
+        val_shapes=4, threads=threads)
+
+
+def model_config(job: ModelJob) -> Any:
+    return config_with_overrides(MODELS[job.model].config_type, dict(job.overrides))
+
+
+def command(key: str) -> str:
+    return f"nkf-bench zoo train '{key}'"
+
+
+def matches(path: Path, job: ModelJob, recipe_only: bool = False) -> bool:
+    """Whether the checkpoint at ``path`` was trained as ``job`` asks (model, config, inputs, L1 weight).
+
+    recipe_only: also require the zoo recipe's training settings (for zoo entries).
+    """
+    meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
+    stored = meta["train_config"]
+    wanted = dataclasses.asdict(train_config(job, Path("data")))
+    spec = MODELS[job.model]
+    same = (meta["model"] == job.model
+            # fields added after the checkpoint was written take their defaults, as when it is loaded
+            and config_from_dict(spec.config_type, meta["model_config"]) == model_config(job)
+            and tuple(stored["categories"]) == job.categories and stored["noise"] == job.noise
+            and stored["partial"] == job.partial and stored["n_points"] == job.n_points
+            and stored["l1_weight"] == wanted["l1_weight"])
+    if same and recipe_only:
+        keys = ("steps", "batch_shapes", "lr", "schedule", "warmup", "ema", "n_volume", "seed")
+        same = all(stored.get(k) == wanted[k] for k in keys)
+    return same
+
+
+def entry_path(key: str) -> Path:
+    return ZOO / key / "model.pt"
+
+
+def checkpoint(job: ModelJob) -> Path | None:
+    """The zoo's checkpoint of ``job``, if the zoo has one trained as the job and recipe ask."""
+    path = entry_path(job.key)
+    return path if path.is_file() and matches(path, job, recipe_only=True) else None
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def publish(key: str, run: Path) -> dict[str, Any]:
+    """Copy a finished run of zoo job ``key`` (``run/model.pt`` and its curve) into the zoo; returns its entry."""
+    job = zoo_jobs()[key]
+    model = Path(run) / "model.pt"
+    if not model.is_file():
+        raise FileNotFoundError(f"{run}: no model.pt (the run has not finished)")
+    if not matches(model, job, recipe_only=True):
+        raise ValueError(f"{model}: not trained as zoo job {key!r} with its recipe")
+    meta = torch.load(model, weights_only=True, map_location="cpu")["meta"]
+    folder = ZOO / key
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in ("model.pt", "history.csv", "curves.png", TIMING):
+        if (Path(run) / name).is_file():
+            shutil.copyfile(Path(run) / name, folder / name)
+    seconds = train_seconds(folder / "model.pt")
+    threads = meta["train_config"]["threads"]
+    entry = {"job": key, "command": command(key), "steps": meta["steps"], "shapes_per_step": meta["train_config"]["batch_shapes"],
+             "cpu_hours": None if seconds is None else round(seconds * threads / 3600, 3), "threads": threads,
+             "sha256": sha256(folder / "model.pt"), "val_iou": meta.get("val_iou"),
+             "selected_step": meta.get("selected_step"), "convergence": meta.get("convergence")}
+    write_text_atomic(folder / ENTRY, dumps_json(entry))
+    return entry
+
+
+def entries() -> dict[str, dict[str, Any]]:
+    """The published entries by job key."""
+    return {p.parent.name: json.loads(p.read_text()) for p in sorted(ZOO.glob(f"*/{ENTRY}"))}

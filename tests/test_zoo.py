@@ -1,0 +1,72 @@
+"""The model zoo: its jobs, recipes, publishing and how reproduce picks an entry (tiny runs)."""
+
+import dataclasses
+import json
+
+import pytest
+import torch
+
+from benchmarks import reproduce, zoo
+from benchmarks.experiments import ABLATION, PRESETS, experiments, jobs
+from benchmarks.methods import MODELS
+from nkf.backbone import BackboneConfig
+from nkf.train import train
+
+CHAIRS = "nkf,chair,noise=0,n=1000"
+SMALL = (("backbone.grid", 8), ("backbone.point_channels", 8), ("backbone.unet_channels", (8, 16)),
+         ("backbone.features", 4), ("backbone.groups", 2))
+
+
+def test_the_zoo_holds_every_table_model_but_the_ablation_and_per_density_ones():
+    keys = zoo.zoo_jobs()
+    quick = jobs(experiments(PRESETS["quick"]))
+    assert "nkf,all,noise=0,n=1000" in keys and "conv_onet,room,noise=0,n=2000,walls=none" in keys
+    assert not any(j.tag == ABLATION for j in keys.values())
+    assert not any(j.n_points == 250 for j in keys.values()) and any(j.n_points == 250 for j in quick)
+    for key, job in keys.items():  # every recipe gives a valid cosine run validated on 52 shapes
+        config = zoo.train_config(job, "data")
+        assert config.schedule == "cosine" and config.ema > 0 and config.val_shapes == 4 and config.batch_shapes > 1
+        assert config.l1_weight == MODELS[job.model].l1_weight
+
+
+@pytest.fixture
+def tiny_zoo(tmp_path, monkeypatch, tiny_train_dataset):
+    """The zoo in tmp_path, with a 3-step NKF recipe and the tiny chair dataset as its data."""
+    monkeypatch.setattr(zoo, "ZOO", tmp_path / "zoo")
+    monkeypatch.setitem(zoo.RECIPES, "nkf", zoo.Recipe(steps=3, batch_shapes=2, lr=1e-3, warmup=1, ema=0.5, val_every=3))
+    job = dataclasses.replace(zoo.zoo_jobs()[CHAIRS], overrides=SMALL)
+    monkeypatch.setattr(zoo, "zoo_jobs", lambda: {job.key: job})
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / zoo.DATASET).symlink_to(tiny_train_dataset)
+    return job, tmp_path
+
+
+def _train(job, root, config):
+    torch.manual_seed(0)
+    model_config = zoo.model_config(job)
+    assert model_config.backbone == BackboneConfig(grid=8, point_channels=8, unet_channels=(8, 16), features=4, groups=2)
+    train(MODELS["nkf"].build(model_config), "nkf", model_config, config, root / "runs" / job.key)
+    return root / "runs" / job.key
+
+
+def test_publish_records_the_run_and_reproduce_prefers_the_entry(tiny_zoo):
+    job, root = tiny_zoo
+    run = _train(job, root, zoo.train_config(job, root / "data", threads=1))
+    entry = zoo.publish(job.key, run)
+    folder = zoo.ZOO / job.key
+    assert entry["sha256"] == zoo.sha256(folder / "model.pt") and entry["steps"] == 3
+    assert entry["command"] == f"nkf-bench zoo train '{job.key}'" and entry["cpu_hours"] > 0
+    assert set(entry["convergence"]) == {"converged", "last_quarter_gain", "decayed"}
+    assert json.loads((folder / zoo.ENTRY).read_text()) == entry and (folder / "curves.png").is_file()
+    assert zoo.checkpoint(job) == folder / "model.pt"
+    assert reproduce.shipped_match(job, PRESETS["quick"]) == folder / "model.pt"
+    assert reproduce.shipped_match(job, PRESETS["full"]) is None  # presets that train everything themselves
+
+
+def test_a_run_with_another_recipe_is_not_published(tiny_zoo):
+    job, root = tiny_zoo
+    config = dataclasses.replace(zoo.train_config(job, root / "data", threads=1), lr=5e-4)
+    run = _train(job, root, config)
+    with pytest.raises(ValueError, match="not trained as zoo job"):
+        zoo.publish(job.key, run)
+    assert not (zoo.ZOO / job.key).exists()
