@@ -20,7 +20,7 @@ budget-limited: its verdict may still measure the training budget, not the metho
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,12 +49,13 @@ class Comparison:
     metric: str = "iou"
     relative: bool = False
 
-    def describe(self) -> str:
+    def describe(self, name: Callable[[str], str] = str) -> str:
+        """e.g. 'NKF (ours) vs NS, iou, table1/noise=0', with labels shown through ``name``."""
         if self.b is None:
-            return f"{self.a.label} {self.metric}, {self.a.setting}"
+            return f"{name(self.a.label)} {self.metric}, {self.a.setting}"
         what = f"{self.metric} change" if self.relative else self.metric
         where = self.a.setting if self.a.setting == self.b.setting else f"{self.a.setting} vs {self.b.setting}"
-        return f"{self.a.label} vs {self.b.label}, {what}, {where}"
+        return f"{name(self.a.label)} vs {name(self.b.label)}, {what}, {where}"
 
 
 @dataclass(frozen=True)
@@ -170,13 +171,13 @@ def check(claim: Claim, cells: Mapping[Cell, Sequence[ResultRow]], converged: Ma
     return Verdict(claim, verdict, effects, limited)
 
 
-def evidence(verdict: Verdict) -> str:
-    """One line per effect: value, interval and n, or why there is no interval."""
+def evidence(verdict: Verdict, name: Callable[[str], str] = str) -> str:
+    """One line per effect: value, interval and n, or why there is no interval (labels shown through ``name``)."""
     lines = []
     for e in verdict.effects:
         interval = (f"[{e.low:+.3f}, {e.high:+.3f}]" if np.isfinite(e.low)
                     else "too few shapes for an interval")
-        lines.append(f"{e.comparison.describe()}: {e.value:+.3f} {interval} (n = {e.n}) → {e.verdict}")
+        lines.append(f"{e.comparison.describe(name)}: {e.value:+.3f} {interval} (n = {e.n}) → {e.verdict}")
     missing = len(verdict.claim.comparisons) - len(verdict.effects)
     if missing and verdict.effects:
         lines.append(f"{missing} of {len(verdict.claim.comparisons)} comparisons not run")

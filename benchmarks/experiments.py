@@ -198,6 +198,19 @@ def _learned(label: str, method: str, job: ModelJob) -> Entry:
     return Entry(label, method, job)
 
 
+DISPLAY_NAMES = {"spsr": "SPSR", "onet": "OccNet", "conv_onet": "Conv-OccNet", "conv_onet_pm": "Conv-OccNet*",
+                 "ns": "Neural Splines", "nkf": "NKF (ours)", "nkf_weighted": "NKF weighted",
+                 "nkf_chairs": "NKF chairs only", "conv_onet_walls": "Conv-OccNet (w. walls)",
+                 "conv_onet_no_walls": "Conv-OccNet (w.o. walls)"}
+
+
+def display_name(label: str) -> str:
+    """How reports name a stored method label; '<model>-1k' (Fig. 9's 1k-trained curves) keeps its suffix."""
+    if label.endswith("-1k") and label[:-3] in DISPLAY_NAMES:
+        return f"{DISPLAY_NAMES[label[:-3]]}-1k"
+    return DISPLAY_NAMES.get(label, label)
+
+
 CLAIM_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
 
 

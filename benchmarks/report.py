@@ -26,6 +26,7 @@ from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
 from benchmarks.experiments import FEATURE_DIMS, NOISE_LEVELS, PRESETS, SEEN, UNSEEN, Experiment, experiments
+from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import Stat, common_cases, group, per_category, ranks, stat, summarise
@@ -34,21 +35,11 @@ from data_gen.files import write_text_atomic
 from nkf.interface import one_line
 
 E = html.escape
-NAMES = {"spsr": "SPSR", "onet": "OccNet", "conv_onet": "Conv-OccNet", "conv_onet_pm": "Conv-OccNet*",
-         "ns": "Neural Splines", "nkf": "NKF (ours)", "nkf_weighted": "NKF weighted", "nkf_chairs": "NKF chairs only",
-         "conv_onet_walls": "Conv-OccNet (w. walls)", "conv_onet_no_walls": "Conv-OccNet (w.o. walls)"}
 TABLE_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
 PAPER_METRIC = {"iou": "iou", "chamfer_l1": "chamfer", "normal_consistency": "normal_consistency"}
 PROCEDURAL = ("Our data is procedural (13 generated categories named after ShapeNet's, and synthetic rooms), "
               "not ShapeNet or ScanNet: our numbers and the paper's are measured on different shapes. "
               "The paper's Chamfer distance is on another scale than our Chamfer-L1; compare orderings, not values.")
-
-
-def name(label: str) -> str:
-    """The display name of a stored label; '<model>-1k' (Fig. 9's 1k-trained curves) keeps its suffix."""
-    if label.endswith("-1k") and label[:-3] in NAMES:
-        return f"{NAMES[label[:-3]]}-1k"
-    return NAMES.get(label, label)
 
 
 def fmt(value: float, digits: int = 3) -> str:
@@ -499,7 +490,7 @@ def claims_table(exps: Sequence[Experiment], groups, plan: dict[str, Any]) -> st
     for exp in exps:
         for claim in exp.claims:
             verdict = check(claim, cells, converged)
-            lines = evidence(verdict).splitlines()
+            lines = evidence(verdict, name).splitlines()
             shown = E(lines[0]) if lines else ""
             more = (f"<details><summary>{len(lines) - 1} more</summary>{'<br>'.join(E(x) for x in lines[1:])}</details>"
                     if len(lines) > 1 else "")
