@@ -25,7 +25,7 @@ import trimesh
 from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
-from benchmarks.experiments import FEATURE_DIMS, NOISE_LEVELS, PRESETS, SEEN, UNSEEN, Experiment, experiments
+from benchmarks.experiments import ABLATION, FEATURE_DIMS, NOISE_LEVELS, PRESETS, SEEN, UNSEEN, Experiment, experiments
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
@@ -33,6 +33,7 @@ from benchmarks.summary import Stat, common_cases, group, per_category, ranks, s
 from benchmarks.viewer import viewer_figure, viewer_script
 from data_gen.files import write_text_atomic
 from nkf.interface import one_line
+from nkf.train import read_history
 
 E = html.escape
 TABLE_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
@@ -356,6 +357,72 @@ def section_weighted(groups, page: Page) -> str:
     return "".join(parts)
 
 
+def _source(job: str, entry: dict[str, Any]) -> str:
+    if entry.get("zoo"):
+        return "model zoo"
+    if entry.get("shipped"):
+        return "shipped (legacy short run)"
+    note = "trained here"
+    if job.endswith(ABLATION):
+        note += ": Table 5 ablation, equal shorter budget"
+    elif "finetuned" in Path(entry.get("checkpoint", "")).parent.name:
+        note += ": fine-tuned from the all-category model, shorter budget"
+    elif ",n=1000" not in job and "room" not in job:
+        note += ": per-density model, shorter budget"
+    return note
+
+
+def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) -> str:
+    """Validation IoU against CPU hours, one line per model (dashed: not converged)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    for label, (points, converged) in sorted(histories.items()):
+        xs, ys = zip(*points)
+        ax.plot(xs, ys, "o-" if converged else "o--", ms=3, label=label + ("" if converged else " (not converged)"))
+    ax.set_xlabel("CPU hours (threads x optimiser-step wall time)")
+    ax.set_ylabel("validation IoU")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    svg = buf.getvalue()
+    return svg[svg.index("<svg"):]
+
+
+def section_models(plan: dict[str, Any]) -> str:
+    """Every model the run used: where it came from, its budget, validation IoU, convergence, and the curves."""
+    jobs = plan.get("jobs", {})
+    if not jobs:
+        return ""
+    rows, histories = [], {}
+    for job, entry in jobs.items():
+        seconds, threads = entry.get("train_seconds"), entry.get("threads") or 1
+        hours = None if seconds is None else seconds * threads / 3600
+        converged = {True: "yes", False: "no"}.get(entry.get("converged"), "unknown")
+        rows.append(f"<tr><th>{E(job)}</th><td>{E(_source(job, entry))}</td><td>{entry.get('steps') or '–'} x "
+                    f"{entry.get('batch_shapes') or 1}</td><td>{fmt(hours, 2)}</td><td>{fmt(entry.get('val_iou'))}</td>"
+                    f"<td class='{'supported' if converged == 'yes' else 'inconclusive'}'>{converged}</td></tr>")
+        history = entry.get("history")
+        if history and Path(history).is_file():
+            points = [(float(r["seconds"]) * threads / 3600, float(r["val_iou"])) for r in read_history(Path(history))
+                      if r.get("val_iou") not in (None, "", "nan")]
+            if points:
+                histories[job] = (points, entry.get("converged") is True)
+    table = ("<table><caption>the models behind this run</caption><thead><tr><th>job</th><th>source</th>"
+             "<th>steps x shapes</th><th>CPU h</th><th>validation IoU</th><th>converged</th></tr></thead><tbody>"
+             + "".join(rows) + "</tbody></table>")
+    plot = f"<div class='plot'>{_curves_svg(histories)}</div>" if histories else ""
+    return (table + plot + "<p class='note'>Converged: under a decayed step size, the last quarter of the run gained "
+            "less than 0.005 validation IoU (52 validation shapes). Claims resting on a model that has not converged "
+            "are marked budget-limited.</p>")
+
+
 SECTIONS: tuple[tuple[str, str, Callable], ...] = (
     ("table1", "Table 1 / 8 — single-object reconstruction", section_table1),
     ("table2", "Table 2 / 9 — completion from partial clouds", section_table2),
@@ -541,6 +608,10 @@ def build_report(results: Path, out: Path) -> Path:
         if body:
             toc.append(f"<li><a href='#{key}'>{E(title)}</a></li>")
             page.sections.append(f"<section id='{key}'><h2>{E(title)}</h2>{body}</section>")
+    models = section_models(plan)
+    if models:
+        toc.append("<li><a href='#models'>Models: budgets and convergence</a></li>")
+        page.sections.append(f"<section id='models'><h2>Models: budgets and convergence</h2>{models}</section>")
     other = sorted(k for k in groups if not any(k.startswith(s[0] + "/") for s in SECTIONS))
     for key in other:
         exp = groups[key]

@@ -64,11 +64,14 @@ def record_compute(paths: Paths, kind: str, what: str, seconds: float, **extra: 
 
 
 def checkpoint_summary(path: Path) -> dict[str, Any]:
-    """What plan.json says of a checkpoint: where, whether shipped, its steps and optimiser-step seconds."""
+    """What plan.json says of a checkpoint: where, whether shipped or from the zoo, budget, convergence, curve."""
     meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
-    return {"checkpoint": str(path), "shipped": CHECKPOINTS in path.parents, "steps": meta.get("steps"),
-            "train_seconds": train_seconds(path), "val_iou": meta.get("val_iou"),
-            "converged": meta.get("convergence", {}).get("converged")}
+    history = path.with_name("history.csv")
+    return {"checkpoint": str(path), "shipped": CHECKPOINTS in path.parents, "zoo": zoo.ZOO in path.parents,
+            "steps": meta.get("steps"), "batch_shapes": meta["train_config"].get("batch_shapes", 1),
+            "threads": meta["train_config"].get("threads", 1), "train_seconds": train_seconds(path),
+            "val_iou": meta.get("val_iou"), "converged": (meta.get("convergence") or {}).get("converged"),
+            "history": str(history) if history.is_file() else None}
 
 
 def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> None:

@@ -222,6 +222,12 @@ def _save_atomic(obj: dict[str, Any], path: Path) -> None:
         torch.save(obj, fh)
 
 
+def read_history(path: Path) -> list[dict[str, str]]:
+    """The rows of a run's ``history.csv`` (values as written; empty where a row has no such column)."""
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
 def cpu_hours(history: list[dict[str, float]], threads: int) -> np.ndarray:
     """CPU hours at each history row: optimiser-step wall seconds times the run's threads."""
     return np.array([r["seconds"] for r in history]) * threads / 3600.0

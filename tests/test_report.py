@@ -124,3 +124,25 @@ def test_table3_drop_claim_pairs_the_unseen_model_with_the_all_category_one(tmp_
     claim = text[text.index("id='claim-unseen_small_drop'"):]
     # a 1.7 % drop on every shape is within the 2 % the claim allows; an 11 % drop is not
     assert f"class='{verdict} budget-limited'" in claim[:claim.index("</tr>")]
+
+
+def test_models_section_labels_sources_budgets_and_plots_validation_against_cpu_hours(tmp_path):
+    import json
+
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        store.put(_row("table1/noise=0", "nkf", "chair", "s0", 0.9))
+    history = tmp_path / "history.csv"
+    history.write_text("step,loss,seconds,val_iou\n1,0.5,1800,0.80\n2,0.4,3600,\n3,0.3,5400,0.90\n")
+    plan = {"preset": {"name": "quick"}, "needed": {}, "jobs": {
+        "nkf,all,noise=0,n=1000": {"zoo": True, "shipped": True, "steps": 2000, "batch_shapes": 4, "threads": 2,
+                                   "train_seconds": 5400.0, "val_iou": 0.9, "converged": True, "history": str(history)},
+        "nkf,all,noise=0,n=1000,ablation": {"zoo": False, "shipped": False, "steps": 300, "batch_shapes": 1,
+                                            "threads": 1, "train_seconds": 600.0, "val_iou": 0.7, "converged": False,
+                                            "checkpoint": "x/models/nkf,all,noise=0,n=1000,ablation/model.pt"}}}
+    (tmp_path / "plan.json").write_text(json.dumps(plan))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    models = text[text.index("<section id='models'>"):]
+    models = models[:models.index("</section>")]
+    assert "model zoo" in models and "Table 5 ablation, equal shorter budget" in models
+    assert "2000 x 4" in models and "<td>3.00</td>" in models  # 5400 s on 2 threads
+    assert models.count("<svg") == 1 and "CPU hours" in models
