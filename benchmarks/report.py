@@ -297,6 +297,18 @@ def section_table7(groups, page: Page) -> str:
     return "".join(cols) + f"<p class='note'>Paper: {E(settings)}</p>"
 
 
+def _svg(fig) -> str:
+    """A matplotlib figure as inline SVG markup (the figure is closed)."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    plt.close(fig)
+    svg = buf.getvalue()
+    return svg[svg.index("<svg"):]
+
+
 def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> str:
     import matplotlib
 
@@ -312,12 +324,7 @@ def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> st
     ax.set_title(paper_note, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))  # outside: curves fill the axes
-    fig.tight_layout()
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg")
-    plt.close(fig)
-    svg = buf.getvalue()
-    return svg[svg.index("<svg"):]
+    return _svg(fig)
 
 
 def section_fig9(groups, page: Page) -> str:
@@ -387,12 +394,7 @@ def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) ->
     ax.set_ylabel("validation IoU")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
-    fig.tight_layout()
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg")
-    plt.close(fig)
-    svg = buf.getvalue()
-    return svg[svg.index("<svg"):]
+    return _svg(fig)
 
 
 def section_models(plan: dict[str, Any]) -> str:
