@@ -70,3 +70,16 @@ def test_a_run_with_another_recipe_is_not_published(tiny_zoo):
     with pytest.raises(ValueError, match="not trained as zoo job"):
         zoo.publish(job.key, run)
     assert not (zoo.ZOO / job.key).exists()
+
+
+def test_each_study_variant_changes_one_factor_of_the_zoo_recipe():
+    from benchmarks import factor_study
+
+    base_model, base_train = factor_study.variant_configs("baseline", "data", 2, 400)
+    assert base_train.steps == 400 and base_train.warmup == 40 and base_train.schedule == "cosine"
+    for name in factor_study.VARIANTS:
+        model, config = factor_study.variant_configs(name, "data", 2, 400)
+        changed = [f.name for f in dataclasses.fields(config) if getattr(config, f.name) != getattr(base_train, f.name)]
+        changed += [f"backbone.{f.name}" for f in dataclasses.fields(model.backbone)
+                    if getattr(model.backbone, f.name) != getattr(base_model.backbone, f.name)]
+        assert len(changed) == (name != "baseline"), (name, changed)

@@ -1,0 +1,121 @@
+"""One factor at a time, at a fixed CPU budget: what moves NKF's validation IoU?
+
+    python -m benchmarks.factor_study --hours 0.5 [--only grid48,width32] [--data data]
+
+Each variant changes one thing of the zoo's NKF recipe (benchmarks.zoo): the grid (32^3 -> 48^3),
+the feature width (16 -> 32), the U-Net depth (3 -> 4 levels), the supervision points per shape
+(4000 -> 8000) or the shapes per step (4 -> 8).  Every run gets the same CPU hours: the script
+times a few steps of each variant first, then sets its step count to fill the budget, so a
+costlier variant takes fewer steps; the schedule (warm-up 10 %, cosine, EMA) scales with it.
+The plan (steps per variant) is written once to ``runs/study/plan.json``, so a rerun after a
+kill resumes each run where it stopped.  Prints a markdown table of validation IoU (52 shapes)
+per variant against the baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from benchmarks import zoo
+from benchmarks.methods import MODELS
+from data_gen.files import dumps_json, write_text_atomic
+from nkf.learned import config_with_overrides
+from nkf.train import ShapeCache, draw_batch, loss_of, shape_names, train
+
+JOB = "nkf,all,noise=0,n=1000"
+# name -> (model config overrides, training config changes)
+VARIANTS: dict[str, tuple[dict, dict]] = {
+    "baseline": ({}, {}),
+    "grid48": ({"backbone.grid": 48}, {}),
+    "width32": ({"backbone.features": 32}, {}),
+    "depth4": ({"backbone.unet_channels": [16, 32, 64, 128]}, {}),
+    "volume8000": ({}, {"n_volume": 8000}),
+    "shapes8": ({}, {"batch_shapes": 8}),
+}
+
+
+def variant_configs(name: str, data: Path, threads: int, steps: int):
+    """(model config, TrainConfig) of one variant with ``steps`` steps."""
+    overrides, changes = VARIANTS[name]
+    job = zoo.zoo_jobs()[JOB]
+    model_config = config_with_overrides(MODELS["nkf"].config_type, {**dict(job.overrides), **overrides})
+    base = zoo.train_config(job, data, threads)
+    config = dataclasses.replace(base, **changes, steps=steps, warmup=max(1, steps // 10),
+                                 val_every=max(1, steps // 4), ema=min(base.ema, 1 - 10 / steps))
+    return model_config, config
+
+
+def seconds_per_step(name: str, data: Path, threads: int, steps: int = 4) -> float:
+    """Median wall seconds of one optimiser step of ``name`` (forward + backward of its shapes)."""
+    torch.set_num_threads(threads)
+    model_config, config = variant_configs(name, data, threads, 100)
+    torch.manual_seed(0)
+    model = MODELS["nkf"].build(model_config)
+    optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
+    cache = ShapeCache(Path(config.dataset))
+    names = shape_names(Path(config.dataset), "train", ())
+    rng = np.random.default_rng(0)
+    times = []
+    for _ in range(steps + 1):
+        start = time.perf_counter()
+        optimiser.zero_grad()
+        for _ in range(config.batch_shapes):
+            batch = draw_batch(cache[names[int(rng.integers(len(names)))]], config, rng, torch.device("cpu"))
+            loss, _ = loss_of(model, batch, config.l1_weight)
+            (loss / config.batch_shapes).backward()
+        optimiser.step()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times[1:]))  # the first step pays for loading shapes
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--hours", type=float, default=0.5, help="CPU hours per variant (threads x wall time)")
+    parser.add_argument("--only", help="comma-separated variants (default: all)")
+    parser.add_argument("--data", type=Path, default=Path("data"), help="where data/zoo is")
+    parser.add_argument("--out", type=Path, default=Path("runs/study"))
+    parser.add_argument("--threads", type=int, default=2)
+    args = parser.parse_args(argv)
+    names = [n for n in (args.only.split(",") if args.only else VARIANTS) if n]
+    unknown = sorted(set(names) - set(VARIANTS))
+    if unknown:
+        parser.error(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}")
+    plan_path = args.out / "plan.json"
+    plan = json.loads(plan_path.read_text()) if plan_path.is_file() else {"hours": args.hours, "variants": {}}
+    if plan["hours"] != args.hours:
+        parser.error(f"{plan_path}: planned for {plan['hours']} CPU hours; use another --out")
+    for name in names:
+        if name not in plan["variants"]:
+            per_step = seconds_per_step(name, args.data, args.threads)
+            steps = max(8, int(args.hours * 3600 / args.threads / per_step))
+            plan["variants"][name] = {"seconds_per_step": round(per_step, 3), "steps": steps}
+            args.out.mkdir(parents=True, exist_ok=True)
+            write_text_atomic(plan_path, dumps_json(plan))
+            print(f"{name}: {per_step:.2f} s/step -> {steps} steps", flush=True)
+    rows = []
+    for name in names:
+        model_config, config = variant_configs(name, args.data, args.threads, plan["variants"][name]["steps"])
+        torch.manual_seed(0)
+        final = train(MODELS["nkf"].build(model_config), "nkf", model_config, config, args.out / name)
+        meta = final["meta"]
+        rows.append((name, config.steps, config.batch_shapes, meta["final_val_iou"], meta["convergence"]["converged"]))
+        print(f"{name}: validation IoU {meta['final_val_iou']:.4f}", flush=True)
+    base = next((r[3] for r in rows if r[0] == "baseline"), None)
+    print(f"\n{args.hours} CPU hours per variant ({args.threads} threads)\n")
+    print("| variant | steps x shapes | validation IoU (52 shapes) | vs baseline | converged |")
+    print("|---|---|---|---|---|")
+    for name, steps, shapes, iou, converged in rows:
+        delta = "" if base is None or name == "baseline" else f"{iou - base:+.4f}"
+        print(f"| {name} | {steps} x {shapes} | {iou:.4f} | {delta} | {'yes' if converged else 'no'} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
