@@ -186,12 +186,23 @@ class Setting:
 
 @dataclass(frozen=True)
 class Experiment:
-    """A table or figure of the paper, and the claims its rows test."""
+    """A table or figure of the paper, the claims its rows test, and where it departs from the paper."""
 
     name: str
     title: str
     settings: tuple[Setting, ...]
     claims: tuple[Claim, ...] = ()
+    deviations: tuple[str, ...] = ()
+
+
+# where every experiment departs from the paper
+DEVIATIONS = (
+    "Data: 13 procedural categories named after ShapeNet's and synthetic rooms, not ShapeNet or ScanNet.",
+    "NKF adds 26 far-field constraints on the box boundary (target +0.05; nkf.model): without them the learned "
+    "kernel's far field can take the wrong sign away from thin shapes.",
+    "Training: CPU budgets (model zoo recipes, or shorter runs where the models section says so), not days on GPUs.",
+    "Above 5000 input points NS and NKF solve over Nystrom centres (the paper's dense solve stops near 12k points).",
+)
 
 
 def _learned(label: str, method: str, job: ModelJob) -> Entry:
@@ -265,7 +276,9 @@ def table2(p: Preset) -> Experiment:
     claim = Claim("completion_iou", "On completion NKF has a better IoU than Conv-OccNet.",
                   _paper_pair(paper.TABLE2, "nkf", "conv_onet"), _versus(setting, "nkf"))
     return Experiment("table2", "Completion from partial clouds, one model over all categories (Tables 2 and 9)",
-                      (setting,), (claim,))
+                      (setting,), (claim,), ("One completion model over all categories, where the paper trains one per "
+                                             "category; the baseline is Conv-OccNet, where the paper's per-category "
+                                             "table has Conv-OccNet*.",))
 
 
 def table3(p: Preset) -> Experiment:
@@ -305,7 +318,9 @@ def table4(p: Preset) -> Experiment:
                   "Table 4 (ScanNet): Chamfer " + ", ".join(f"{k} {v['chamfer']:.3f}" for k, v in paper.TABLE4.items()),
                   tuple(Comparison(c.a, c.b, "chamfer_l1", relative=True) for c in _versus(setting, "nkf")),
                   threshold=0.4)
-    return Experiment("table4", f"Scenes: synthetic rooms, {n} input points{trained}", (setting,), (claim,))
+    deviation = ("Synthetic rooms, not ScanNet scenes" + (f"; the learned models are trained at {t} points and "
+                                                          f"tested at {n}" if t != n else "") + ".",)
+    return Experiment("table4", f"Scenes: synthetic rooms, {n} input points{trained}", (setting,), (claim,), deviation)
 
 
 def table5(p: Preset) -> Experiment:

@@ -25,7 +25,8 @@ import trimesh
 from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
-from benchmarks.experiments import ABLATION, FEATURE_DIMS, NOISE_LEVELS, PRESETS, SEEN, UNSEEN, Experiment, experiments
+from benchmarks.experiments import (ABLATION, DEVIATIONS, FEATURE_DIMS, NOISE_LEVELS, PRESETS, SEEN, UNSEEN, Experiment,
+                                   experiments)
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
@@ -193,8 +194,6 @@ def section_table2(groups, page: Page) -> str:
     per_ref = {"conv_onet": {c: v["iou"] for c, v in paper.TABLE9["conv_onet_pm"].items()},
                "nkf": {c: v["iou"] for c, v in paper.TABLE9["nkf"].items()}}
     return (method_table(exp, labels, TABLE_METRICS, ref, "partial input (≤ 50 % of the surface)")
-            + "<p class='note'>The paper trains one model per category; this preset trains one model over all "
-              "categories. The paper's per-category completion baseline is Conv-OccNet*; ours is Conv-OccNet.</p>"
             + "<details><summary>per category IoU (Table 9)</summary>"
             + category_table(exp, labels, "iou", per_ref) + "</details>" + viewers(exp, labels, page))
 
@@ -566,7 +565,10 @@ def claims_table(exps: Sequence[Experiment], groups, plan: dict[str, Any]) -> st
             css = verdict.verdict.replace(" ", "-") + (" budget-limited" if verdict.budget_limited else "")
             body.append(f"<tr id='claim-{E(claim.id)}'><td>{E(claim.text)}</td><td class='paper'>{E(claim.paper)}</td>"
                         f"<td class='{css}'>{E(verdict.label)}</td><td>{shown}{more}</td></tr>")
-    return (f"<p class='note'>{E(CLAIMS_NOTE)}</p><table class='claims'><thead><tr><th>claim</th>"
+    deviations = list(DEVIATIONS) + [d for exp in exps for d in exp.deviations]
+    return (f"<p class='note'>{E(CLAIMS_NOTE)}</p><details open><summary>where this run departs from the paper"
+            f"</summary><ul class='note'>{''.join(f'<li>{E(d)}</li>' for d in deviations)}</ul></details>"
+            f"<table class='claims'><thead><tr><th>claim</th>"
             f"<th class='paper'>paper</th><th>verdict</th><th>our effects</th></tr></thead>"
             f"<tbody>{''.join(body)}</tbody></table>")
 
