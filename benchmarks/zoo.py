@@ -55,9 +55,9 @@ class Recipe:
 
 
 # The EMA starts from the first step's weights with no bias correction, so its decay must leave them a
-# negligible share by the end: 0.995^2000 and 0.998^4000 are both below 1e-3.
+# negligible share by the end: 0.995^1500 and 0.998^4000 are both below 1e-3.
 RECIPES: dict[str, Recipe] = {
-    "nkf": Recipe(steps=2000, batch_shapes=4, lr=1e-3, warmup=200, ema=0.995, val_every=250),
+    "nkf": Recipe(steps=1500, batch_shapes=4, lr=1e-3, warmup=150, ema=0.995, val_every=250),
     "conv_onet": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
     "conv_onet_pm": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
     "onet": Recipe(steps=4000, batch_shapes=32, lr=5e-4, warmup=200, ema=0.998, val_every=500, n_volume=2048),
