@@ -373,7 +373,7 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             recipe = zoo.RECIPES[job.model]
             entry = published.get(key)
             state = ("not trained" if entry is None else
-                     f"published: {entry['steps']} steps, {entry['cpu_hours']} CPU h, validation IoU "
+                     f"published: {entry['steps']} steps, {entry['cpu_hours']:.2f} CPU h, validation IoU "
                      f"{entry['val_iou']:.3f}, {'converged' if (entry.get('convergence') or {}).get('converged') else 'not converged'}")
             print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes  {state}")
         return 0
@@ -383,7 +383,7 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     try:
         if args.zoo_action == "publish":
             entry = zoo.publish(args.key, run)
-            print(f"{zoo.ZOO / args.key}: sha256 {entry['sha256'][:16]}..., {entry['cpu_hours']} CPU h, "
+            print(f"{zoo.ZOO / args.key}: sha256 {entry['sha256'][:16]}..., {entry['cpu_hours']:.2f} CPU h, "
                   f"convergence {entry['convergence']}")
             return 0
         job = known[args.key]

@@ -147,7 +147,7 @@ def publish(key: str, run: Path) -> dict[str, Any]:
     seconds = train_seconds(folder / "model.pt")
     threads = meta["train_config"]["threads"]
     entry = {"job": key, "command": command(key), "steps": meta["steps"], "shapes_per_step": meta["train_config"]["batch_shapes"],
-             "cpu_hours": None if seconds is None else round(seconds * threads / 3600, 3), "threads": threads,
+             "cpu_hours": None if seconds is None else seconds * threads / 3600, "threads": threads,
              "sha256": sha256(folder / "model.pt"), "val_iou": meta.get("val_iou"),
              "selected_step": meta.get("selected_step"), "convergence": meta.get("convergence")}
     write_text_atomic(folder / ENTRY, dumps_json(entry))
