@@ -177,7 +177,8 @@ def evidence(verdict: Verdict, name: Callable[[str], str] = str) -> str:
     for e in verdict.effects:
         interval = (f"[{e.low:+.3f}, {e.high:+.3f}]" if np.isfinite(e.low)
                     else "too few shapes for an interval")
-        lines.append(f"{e.comparison.describe(name)}: {e.value:+.3f} {interval} (n = {e.n}) → {e.verdict}")
+        value = f"{e.value:.3f}" if e.comparison.b is None else f"{e.value:+.3f}"  # a level has no sign
+        lines.append(f"{e.comparison.describe(name)}: {value} {interval} (n = {e.n}) → {e.verdict}")
     missing = len(verdict.claim.comparisons) - len(verdict.effects)
     if missing and verdict.effects:
         lines.append(f"{missing} of {len(verdict.claim.comparisons)} comparisons not run")

@@ -28,6 +28,7 @@ from typing import Any
 import torch
 
 from benchmarks import zoo
+from benchmarks.zoo import model_config
 from benchmarks.experiments import ABLATION, ModelJob, Preset, Setting, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
 from benchmarks.runner import RunConfig, run
@@ -35,7 +36,6 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import SplitCounts, build_dataset
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
-from nkf.learned import config_with_overrides
 from nkf.train import TrainConfig, train, train_seconds
 
 Log = Callable[[str], None]
@@ -88,10 +88,6 @@ def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> N
         log(f"data {paths.nowalls}: {summary.built} built, {summary.existing} present")
         if summary.failures:
             raise RuntimeError(f"{paths.nowalls}: {len(summary.failures)} rooms failed: {summary.failures[0]}")
-
-
-def model_config(job: ModelJob) -> Any:
-    return config_with_overrides(MODELS[job.model].config_type, dict(job.overrides))
 
 
 def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init: Path | None = None) -> TrainConfig:
