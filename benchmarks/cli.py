@@ -370,12 +370,13 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.zoo_action == "list":
         published = zoo.entries()
         for key, job in known.items():
-            recipe = zoo.RECIPES[job.model]
+            recipe, base = zoo.recipe(job), zoo.parent(job)
             entry = published.get(key)
             state = ("not trained" if entry is None else
                      f"published: {entry['steps']} steps, {entry['cpu_hours']:.2f} CPU h, validation IoU "
                      f"{entry['val_iou']:.3f}, {'converged' if (entry.get('convergence') or {}).get('converged') else 'not converged'}")
-            print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes  {state}")
+            start = "" if base is None else f" from {base.key}"
+            print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes{start}  {state}")
         return 0
     if args.key not in known:
         parser.error(f"{args.key!r} is not a zoo job (see `nkf-bench zoo list`)")
@@ -387,6 +388,9 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                   f"convergence {entry['convergence']}")
             return 0
         job = known[args.key]
+        base = zoo.parent(job)
+        if base is not None and zoo.checkpoint(base) is None:
+            parser.error(f"{args.key!r} fine-tunes {base.key!r}, which is not in the zoo yet: train and publish it first")
         config = zoo.train_config(job, args.data, args.threads)
         if not (Path(config.dataset) / "manifest.json").is_file():
             parser.error(f"{config.dataset}: no dataset; build it with `nkf-bench datagen --preset zoo --out {config.dataset}`")

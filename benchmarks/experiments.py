@@ -201,6 +201,8 @@ DEVIATIONS = (
     "NKF adds 26 far-field constraints on the box boundary (target +0.05; nkf.model): without them the learned "
     "kernel's far field can take the wrong sign away from thin shapes.",
     "Training: CPU budgets (model zoo recipes, or shorter runs where the models section says so), not days on GPUs.",
+    "The noisy, partial-input and weighted models fine-tune their model's all-category noise-free weights "
+    "(the paper trains each from scratch); models on other categories or on scenes train from scratch.",
     "Above 5000 input points NS and NKF solve over Nystrom centres (the paper's dense solve stops near 12k points).",
 )
 

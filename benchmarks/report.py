@@ -365,7 +365,7 @@ def section_weighted(groups, page: Page) -> str:
 
 def _source(job: str, entry: dict[str, Any]) -> str:
     if entry.get("zoo"):
-        return "model zoo"
+        return "model zoo" + (": fine-tuned from its all-category noise-free model" if entry.get("fine_tuned") else "")
     if entry.get("shipped"):
         return "shipped (legacy short run)"
     note = "trained here"

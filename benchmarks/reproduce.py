@@ -68,7 +68,7 @@ def checkpoint_summary(path: Path) -> dict[str, Any]:
     meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
     history = path.with_name("history.csv")
     return {"checkpoint": str(path), "shipped": CHECKPOINTS in path.parents, "zoo": zoo.ZOO in path.parents,
-            "steps": meta.get("steps"), "batch_shapes": meta["train_config"].get("batch_shapes", 1),
+            "fine_tuned": bool(meta["train_config"].get("init")), "steps": meta.get("steps"), "batch_shapes": meta["train_config"].get("batch_shapes", 1),
             "threads": meta["train_config"].get("threads", 1), "train_seconds": train_seconds(path),
             "val_iou": meta.get("val_iou"), "converged": (meta.get("convergence") or {}).get("converged"),
             "history": str(history) if history.is_file() else None}
@@ -137,9 +137,12 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     if retrain and job.key in zoo.zoo_jobs():
         folder = paths.out / "models" / (job.key + ",zoo-recipe")
         if not (folder / "model.pt").is_file():
+            base = zoo.parent(job)
+            init = None if base is None else ensure_model(base, preset, paths, threads, log, retrain)
             zoo_data(job, paths, log)
-            config = zoo.train_config(job, paths.objects.parent, threads)
-            log(f"train {folder.name} ({config.steps} steps of {config.batch_shapes} shapes, the zoo recipe)")
+            config = zoo.train_config(job, paths.objects.parent, threads, init)
+            log(f"train {folder.name} ({config.steps} steps of {config.batch_shapes} shapes, the zoo recipe"
+                f"{f', from {init}' if init else ''})")
             torch.manual_seed(0)
             resumed, start = (folder / "last.pt").is_file(), time.perf_counter()
             train(MODELS[job.model].build(model_config(job)), job.model, model_config(job), config, folder)

@@ -4,11 +4,16 @@ The zoo's jobs are the models the `quick` experiments need (Tables 1-4 and 6, Fi
 models, the weighted table).  Each is trained from scratch on the ``zoo`` dataset (the
 quick splits with 100 training shapes per category) with its model's :class:`Recipe`:
 several shapes per step, a linear warm-up, a cosine decay and EMA weights, validated on
-52 shapes.  A finished entry lives in ``checkpoints/zoo/<job key>/``:
+52 shapes.  A job that differs from its model's all-category noise-free job only in the inputs it
+sees (noise, partial clouds) or in learned point weights fine-tunes that job's zoo weights with the
+shorter :data:`FINETUNE` recipe (its parent, :func:`parent`); jobs on other categories or on
+scenes train from scratch, so that no weights they start from saw their test categories.
+A finished entry lives in ``checkpoints/zoo/<job key>/``:
 
     model.pt       the weights (EMA) and their configs, as every trainer run writes them
     history.csv    the run's curve; curves.png plots it, validation IoU also against CPU hours
     entry.json     the command, steps, CPU hours, sha256 of model.pt and the convergence verdict
+                   (a fine-tune's also names its parent and the sha256 of the weights it started from)
 
 ``nkf-bench zoo train KEY`` trains (or resumes) a job into ``runs/zoo/KEY``;
 ``nkf-bench zoo publish KEY`` copies a finished run into the zoo; ``nkf-bench zoo list``
@@ -30,7 +35,7 @@ from typing import Any
 
 import torch
 
-from benchmarks.experiments import ABLATION, PRESETS, ModelJob, experiments, jobs
+from benchmarks.experiments import ABLATION, PRESETS, ModelJob, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
 from data_gen.files import dumps_json, write_text_atomic
 from nkf.learned import config_from_dict, config_with_overrides
@@ -63,6 +68,15 @@ RECIPES: dict[str, Recipe] = {
     "onet": Recipe(steps=4000, batch_shapes=32, lr=5e-4, warmup=200, ema=0.998, val_every=500, n_volume=2048),
 }
 
+# Fine-tunes start from converged weights: a lower peak step size, a short warm-up and a faster EMA
+# (0.98^400 and 0.993^1000 also leave the starting weights below 1e-3 by the end).
+FINETUNE: dict[str, Recipe] = {
+    "nkf": Recipe(steps=400, batch_shapes=4, lr=3e-4, warmup=40, ema=0.98, val_every=100),
+    "conv_onet": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
+    "conv_onet_pm": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
+    "onet": Recipe(steps=1000, batch_shapes=32, lr=2e-4, warmup=50, ema=0.993, val_every=250, n_volume=2048),
+}
+
 
 def zoo_jobs() -> dict[str, ModelJob]:
     """Every job of the zoo by key: what the quick experiments train, less the ablation and per-density models."""
@@ -71,20 +85,34 @@ def zoo_jobs() -> dict[str, ModelJob]:
     return {j.key: j for j in jobs(experiments(quick)) if j.tag != ABLATION and j.key not in per_density}
 
 
+def parent(job: ModelJob) -> ModelJob | None:
+    """The zoo job whose weights ``job`` fine-tunes, or None when it trains from scratch."""
+    return finetune_base(job)
+
+
+def recipe(job: ModelJob) -> Recipe:
+    return (RECIPES if parent(job) is None else FINETUNE)[job.model]
+
+
 def dataset_of(job: ModelJob, data: Path) -> Path:
     """The zoo dataset a job trains on (wall-free scene models: the rooms rebuilt without walls)."""
     return Path(data) / (f"{DATASET}-rooms-nowalls" if job.walls == "none" else DATASET)
 
 
-def train_config(job: ModelJob, data: Path, threads: int = 2) -> TrainConfig:
-    """The zoo's TrainConfig of ``job``: its inputs, its model's recipe, a cosine schedule."""
-    recipe, spec = RECIPES[job.model], MODELS[job.model]
+def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None = None) -> TrainConfig:
+    """The zoo's TrainConfig of ``job``: its inputs, its recipe, a cosine schedule.
+
+    init: the weights a fine-tune starts from (default: its parent's zoo entry).
+    """
+    spec, base, plan = MODELS[job.model], parent(job), recipe(job)
+    if base is not None and init is None:
+        init = entry_path(base.key)
     return TrainConfig(
         dataset=str(dataset_of(job, data)), categories=job.categories, n_points=job.n_points, noise=job.noise,
-        partial=job.partial, steps=recipe.steps, batch_shapes=recipe.batch_shapes, lr=recipe.lr,
-        schedule="cosine", warmup=recipe.warmup, ema=recipe.ema, n_volume=recipe.n_volume,
-        l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight, val_every=recipe.val_every,
-        val_shapes=4, threads=threads)
+        partial=job.partial, steps=plan.steps, batch_shapes=plan.batch_shapes, lr=plan.lr,
+        schedule="cosine", warmup=plan.warmup, ema=plan.ema, n_volume=plan.n_volume,
+        l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight, val_every=plan.val_every,
+        val_shapes=4, threads=threads, init="" if base is None else str(init))
 
 
 def model_config(job: ModelJob) -> Any:
@@ -121,9 +149,19 @@ def entry_path(key: str) -> Path:
 
 
 def checkpoint(job: ModelJob) -> Path | None:
-    """The zoo's checkpoint of ``job``, if the zoo has one trained as the job and recipe ask."""
+    """The zoo's checkpoint of ``job``, if the zoo has one trained as the job and recipe ask.
+
+    A fine-tune counts only while it started from its parent's current zoo weights.
+    """
     path = entry_path(job.key)
-    return path if path.is_file() and matches(path, job, recipe_only=True) else None
+    if not path.is_file() or not matches(path, job, recipe_only=True):
+        return None
+    base = parent(job)
+    if base is None:
+        return path
+    start = checkpoint(base)
+    started = torch.load(path, weights_only=True, map_location="cpu")["meta"].get("init_sha256")
+    return path if start is not None and started == sha256(start) else None
 
 
 def sha256(path: Path) -> str:
@@ -139,6 +177,10 @@ def publish(key: str, run: Path) -> dict[str, Any]:
     if not matches(model, job, recipe_only=True):
         raise ValueError(f"{model}: not trained as zoo job {key!r} with its recipe")
     meta = torch.load(model, weights_only=True, map_location="cpu")["meta"]
+    base = parent(job)
+    if base is not None and (checkpoint(base) is None or meta.get("init_sha256") != sha256(entry_path(base.key))):
+        raise ValueError(f"{model}: a fine-tune of {base.key!r} that did not start from its zoo weights "
+                         f"(publish {base.key!r} first, then train {key!r} again)")
     folder = ZOO / key
     folder.mkdir(parents=True, exist_ok=True)
     for name in ("model.pt", "history.csv", "curves.png", TIMING):
@@ -149,7 +191,8 @@ def publish(key: str, run: Path) -> dict[str, Any]:
     entry = {"job": key, "command": command(key), "steps": meta["steps"], "shapes_per_step": meta["train_config"]["batch_shapes"],
              "cpu_hours": None if seconds is None else seconds * threads / 3600, "threads": threads,
              "sha256": sha256(folder / "model.pt"), "val_iou": meta.get("val_iou"),
-             "selected_step": meta.get("selected_step"), "convergence": meta.get("convergence")}
+             "selected_step": meta.get("selected_step"), "convergence": meta.get("convergence"),
+             **({} if base is None else {"parent": base.key, "init_sha256": meta["init_sha256"]})}
     write_text_atomic(folder / ENTRY, dumps_json(entry))
     return entry
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import json
 import math
 import time
@@ -248,11 +249,12 @@ def write_curves(history: list[dict[str, float]], out: Path, threads: int = 1) -
     import matplotlib.pyplot as plt
 
     steps = np.array([r["step"] for r in history])
-    loss = np.array([r.get("loss", np.nan) for r in history])
+    trained = [i for i, r in enumerate(history) if "loss" in r]  # a fine-tune's step-0 row has no loss
+    loss = np.array([history[i]["loss"] for i in trained])
     fig, (ax, right) = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": (3, 2)})
     window = max(1, len(loss) // 50)
     smooth = np.convolve(loss, np.ones(window) / window, mode="valid")
-    ax.plot(steps[window - 1 :], smooth, color="tab:blue", label="training loss (smoothed)")
+    ax.plot(steps[trained][window - 1 :], smooth, color="tab:blue", label="training loss (smoothed)")
     ax.set_xlabel("step")
     ax.set_ylabel("loss")
     ax.set_yscale("log")
@@ -322,7 +324,8 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     best_iou, best_step = -1.0, 0
     meta = {"model": model_name, "model_config": json.loads(json.dumps(dataclasses.asdict(model_config))),
             "train_config": json.loads(json.dumps(dataclasses.asdict(config))),
-            "train_shapes": len(train_names), "categories": sorted({n.split("/")[0] for n in train_names})}
+            "train_shapes": len(train_names), "categories": sorted({n.split("/")[0] for n in train_names}),
+            **({"init_sha256": hashlib.sha256(Path(config.init).read_bytes()).hexdigest()} if config.init else {})}
     last = out / "last.pt"
     if last.exists():
         state = torch.load(last, weights_only=True, map_location=device)
@@ -348,6 +351,13 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         best_iou, best_step = state.get("best_iou", -1.0), state.get("best_step", 0)
         rng.bit_generator.state = json.loads(state["numpy_rng"])
         torch.set_rng_state(state["torch_rng"])
+    if config.init and not history and val_names:
+        # a fine-tune's curve starts from its initial weights' validation IoU (step 0), so it shows what it gained
+        history.append({"step": 0, "lr": 0.0, "seconds": 0.0,
+                        "val_iou": validation_iou(judged, cache, val_names, config, device)})
+        best_iou = history[0]["val_iou"]
+        _save_atomic({"model": {k: v.detach().cpu().clone() for k, v in judged.state_dict().items()},
+                      "step": 0, "val_iou": best_iou}, out / "best.pt")
     seconds = history[-1]["seconds"] if history else 0.0
     steps = range(step, config.steps)
     iterator = progress(steps, config.steps, step) if progress else steps

@@ -25,6 +25,9 @@ def test_the_zoo_holds_every_table_model_but_the_ablation_and_per_density_ones()
     assert not any(j.n_points == 250 for j in keys.values()) and any(j.n_points == 250 for j in quick)
     for key, job in keys.items():  # every recipe gives a valid cosine run validated on 52 shapes
         config = zoo.train_config(job, "data")
+        base = zoo.parent(job)  # fine-tunes start from a zoo job on the same categories, never another's
+        assert base is None or (base.key in keys and base.categories == job.categories and not zoo.parent(base))
+        assert (config.init != "") == (base is not None)
         assert config.schedule == "cosine" and config.ema > 0 and config.val_shapes == 4 and config.batch_shapes > 1
         assert config.l1_weight == MODELS[job.model].l1_weight
 
@@ -70,6 +73,36 @@ def test_a_run_with_another_recipe_is_not_published(tiny_zoo):
     with pytest.raises(ValueError, match="not trained as zoo job"):
         zoo.publish(job.key, run)
     assert not (zoo.ZOO / job.key).exists()
+
+
+def test_a_fine_tune_starts_from_its_published_parent_and_goes_stale_with_it(tmp_path, monkeypatch, tiny_train_dataset):
+    monkeypatch.setattr(zoo, "ZOO", tmp_path / "zoo")
+    monkeypatch.setitem(zoo.RECIPES, "nkf", zoo.Recipe(steps=3, batch_shapes=2, lr=1e-3, warmup=1, ema=0.5, val_every=3))
+    monkeypatch.setitem(zoo.FINETUNE, "nkf", zoo.Recipe(steps=2, batch_shapes=1, lr=1e-4, warmup=0, ema=0.5, val_every=2))
+    base = zoo.zoo_jobs()["nkf,all,noise=0,n=1000"]
+    base = dataclasses.replace(base, overrides=SMALL)
+    child = dataclasses.replace(base, noise=0.0025)
+    monkeypatch.setattr(zoo, "zoo_jobs", lambda: {base.key: base, child.key: child})
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / zoo.DATASET).symlink_to(tiny_train_dataset)
+    assert zoo.parent(child) == base and zoo.parent(base) is None and zoo.recipe(child) is zoo.FINETUNE["nkf"]
+    first = _train(base, tmp_path, zoo.train_config(base, tmp_path / "data", threads=1))
+    zoo.publish(base.key, first)
+    config = zoo.train_config(child, tmp_path / "data", threads=1)
+    assert config.init == str(zoo.entry_path(base.key)) and config.steps == 2 and config.lr == 1e-4
+    run = _train(child, tmp_path, config)
+    history = (run / "history.csv").read_text().splitlines()
+    assert history[1].split(",")[history[0].split(",").index("step")] == "0"  # the starting weights' validation
+    entry = zoo.publish(child.key, run)
+    assert entry["parent"] == base.key and entry["init_sha256"] == zoo.sha256(zoo.entry_path(base.key))
+    assert zoo.checkpoint(child) == zoo.entry_path(child.key)
+    # a new parent leaves the fine-tune stale: it no longer counts, and a run from the old parent is refused
+    state = torch.load(zoo.entry_path(base.key), weights_only=True)
+    state["meta"]["republished"] = True
+    torch.save(state, zoo.entry_path(base.key))
+    assert zoo.checkpoint(base) is not None and zoo.checkpoint(child) is None
+    with pytest.raises(ValueError, match="did not start from its zoo weights"):
+        zoo.publish(child.key, run)
 
 
 def test_each_study_variant_changes_one_factor_of_the_zoo_recipe():
