@@ -211,6 +211,7 @@ def run_reconstruct(args: argparse.Namespace, parser: argparse.ArgumentParser) -
 def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from tqdm import tqdm
 
+    from benchmarks.experiments import Entry
     from benchmarks.methods import METHODS
     from benchmarks.runner import RunConfig, run
     from benchmarks.store import ResultStore
@@ -235,7 +236,8 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
         parser.error(f"--dataset {args.dataset}: no such folder")
     config = RunConfig(dataset=args.dataset, split=args.split,
                        categories=tuple(c for c in (args.categories or "").split(",") if c),
-                       per_category=args.per_category, methods={m: overrides.get(m, {}) for m in names},
+                       per_category=args.per_category,
+                       entries=tuple(Entry(m, m, overrides=tuple(overrides.get(m, {}).items())) for m in names),
                        input=spec, extraction=extraction, experiment=args.experiment, results=args.results,
                        meshes=args.meshes_out, metric_samples=args.metric_samples)
 
@@ -311,11 +313,12 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
         from benchmarks.report import build_report
 
         index = build_report(paths.out, paths.out / "report")
+        from benchmarks.experiments import table1_key
         from benchmarks.store import ResultStore
         from benchmarks.tables import category_table
 
         with ResultStore(paths.out / "results.sqlite") as store:
-            rows = store.rows(experiment="table1/noise=0")
+            rows = store.rows(experiment=str(table1_key(0.0)))
         if rows:
             print("Table 1, noise-free (procedural data):")
             print(category_table(rows))

@@ -173,15 +173,51 @@ class Entry:
 
 
 @dataclass(frozen=True)
-class Setting:
-    """One benchmark run: stored under ``experiment`` with ``input`` on the test cases of ``categories``."""
+class SettingKey:
+    """Where a setting's rows are shown: its experiment and what tells its settings apart (e.g. 'noise=0')."""
 
     experiment: str
+    variant: str
+
+    def __str__(self) -> str:
+        return f"{self.experiment}/{self.variant}"
+
+
+def table1_key(noise: float) -> SettingKey:
+    return SettingKey("table1", f"noise={noise:g}")
+
+
+def fig9_key(points: int) -> SettingKey:
+    return SettingKey("fig9", f"points={points}")
+
+
+def weighted_key(noise: float) -> SettingKey:
+    return SettingKey("weighted", f"noise={noise:g}")
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One benchmark run: shown under ``key`` with ``input`` on the test cases of ``categories``.
+
+    entries: its methods, in the order tables show them; params: what the report says of it
+    (noise, points, the setting a change is measured against).
+    """
+
+    key: SettingKey
     input: InputSpec
     categories: tuple[str, ...]
     entries: tuple[Entry, ...]
     per_category: int | None = None
     params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def experiment(self) -> str:
+        """The stored name of the setting (rows, cells and compute records use it)."""
+        return str(self.key)
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return tuple(e.label for e in self.entries)
 
 
 @dataclass(frozen=True)
@@ -251,9 +287,10 @@ def _versus(setting: Setting, label: str, metric: str = "iou") -> tuple[Comparis
 def table1(p: Preset) -> Experiment:
     settings = []
     for noise in NOISE_LEVELS:
-        entries = [Entry("spsr", "spsr"), Entry("ns", "ns")]
-        entries += [_learned(m, m, ModelJob(m, noise=noise)) for m in ("onet", "conv_onet", "conv_onet_pm", "nkf")]
-        settings.append(Setting(f"table1/noise={noise:g}", InputSpec(1000, noise=noise), p.categories,
+        entries = [Entry("spsr", "spsr")]
+        entries += [_learned(m, m, ModelJob(m, noise=noise)) for m in ("onet", "conv_onet", "conv_onet_pm")]
+        entries += [Entry("ns", "ns"), _learned("nkf", "nkf", ModelJob("nkf", noise=noise))]
+        settings.append(Setting(table1_key(noise), InputSpec(1000, noise=noise), p.categories,
                                 tuple(entries), p.per_category, {"noise": noise}))
     clean = settings[0].experiment
     claims = (
@@ -274,7 +311,7 @@ def table1(p: Preset) -> Experiment:
 
 def table2(p: Preset) -> Experiment:
     entries = tuple(_learned(m, m, ModelJob(m, partial=True)) for m in ("conv_onet", "nkf"))
-    setting = Setting("table2/partial", InputSpec(1000, partial=True), p.categories, entries, p.per_category)
+    setting = Setting(SettingKey("table2", "partial"), InputSpec(1000, partial=True), p.categories, entries, p.per_category)
     claim = Claim("completion_iou", "On completion NKF has a better IoU than Conv-OccNet.",
                   _paper_pair(paper.TABLE2, "nkf", "conv_onet"), _versus(setting, "nkf"))
     return Experiment("table2", "Completion from partial clouds, one model over all categories (Tables 2 and 9)",
@@ -286,14 +323,15 @@ def table2(p: Preset) -> Experiment:
 def table3(p: Preset) -> Experiment:
     seen = tuple(c for c in SEEN if c in p.categories) or SEEN
     unseen = tuple(c for c in UNSEEN if c in p.categories)
-    entries = [Entry("ns", "ns")]
-    entries += [_learned(m, m, ModelJob(m, categories=seen)) for m in ("onet", "conv_onet", "conv_onet_pm", "nkf")]
-    setting = Setting("table3/unseen", InputSpec(1000), unseen, tuple(entries), p.per_category,
-                      {"train_categories": seen})
+    entries = [_learned(m, m, ModelJob(m, categories=seen)) for m in ("onet", "conv_onet", "conv_onet_pm")]
+    entries += [Entry("ns", "ns"), _learned("nkf", "nkf", ModelJob("nkf", categories=seen))]
+    reference = str(table1_key(0.0))  # the all-category models on the same shapes
+    setting = Setting(SettingKey("table3", "unseen"), InputSpec(1000), unseen, tuple(entries), p.per_category,
+                      {"train_categories": seen, "reference": reference})
     claims = (
         Claim("unseen_small_drop", "Out of category NKF's IoU drops by about 1 % against the all-category model "
               "on the same shapes (here: by less than 2 %).", f"Table 3: {100 * paper.TABLE3['nkf']['iou'][1]:+.1f} %",
-              (Comparison(Cell(setting.experiment, "nkf"), Cell("table1/noise=0", "nkf"), relative=True),),
+              (Comparison(Cell(setting.experiment, "nkf"), Cell(reference, "nkf"), relative=True),),
               threshold=-0.02),
         Claim("unseen_best", "Out of category NKF stays best, Neural Splines included.",
               _paper_pair(paper.TABLE3, "nkf", "ns"), _versus(setting, "nkf")),
@@ -314,7 +352,7 @@ def table4(p: Preset) -> Experiment:
         _learned("nkf", "nkf", ModelJob("nkf", categories=room, n_points=t, walls="none")),
     )
     trained = "" if t == n else f" (learned models trained at {t})"
-    setting = Setting("table4/rooms", InputSpec(n), room, entries, p.rooms, {"points": n, "train_points": t})
+    setting = Setting(SettingKey("table4", "rooms"), InputSpec(n), room, entries, p.rooms, {"points": n, "train_points": t})
     claim = Claim("scenes_half_chamfer", "On scenes NKF's Chamfer distance is about half that of the next best "
                   "method (here: at least 40 % lower than every other).",
                   "Table 4 (ScanNet): Chamfer " + ", ".join(f"{k} {v['chamfer']:.3f}" for k, v in paper.TABLE4.items()),
@@ -326,29 +364,30 @@ def table4(p: Preset) -> Experiment:
 
 
 def table5(p: Preset) -> Experiment:
-    entries = []
+    entries, grid = [], {}
     for with_l1 in (False, True):
         for d in FEATURE_DIMS:
             job = ModelJob("nkf", overrides=() if d == 16 else (("backbone.features", d),),
                            l1_weight=None if with_l1 else 0.0, tag=ABLATION)
-            entries.append(_learned(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", "nkf", job))
-    key = "table5/ablation"
+            grid[with_l1, d] = f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}"
+            entries.append(_learned(grid[with_l1, d], "nkf", job))
+    key = SettingKey("table5", "ablation")
     claim = Claim("l1_helps", "The L1 surface loss improves IoU at every feature dimension.",
                   "Table 5: " + ", ".join(f"d={d} {paper.TABLE5[True][d] - paper.TABLE5[False][d]:+.3f}"
                                           for d in FEATURE_DIMS),
-                  tuple(Comparison(Cell(key, f"nkf_d{d}_l1"), Cell(key, f"nkf_d{d}_nol1")) for d in FEATURE_DIMS))
+                  tuple(Comparison(Cell(str(key), grid[True, d]), Cell(str(key), grid[False, d])) for d in FEATURE_DIMS))
     return Experiment("table5", "Ablation: feature dimension x L1 surface loss (mean IoU; 8 models, equal budgets)", (
-        Setting(key, InputSpec(1000), p.categories, tuple(entries), p.per_category),), (claim,))
+        Setting(key, InputSpec(1000), p.categories, tuple(entries), p.per_category, {"grid": grid}),), (claim,))
 
 
 def table6(p: Preset) -> Experiment:
     entries = (_learned("nkf_chairs", "nkf", ModelJob("nkf", categories=("chair",))),
                _learned("nkf", "nkf", ModelJob("nkf")))
-    key = "table6/chairs"
+    key = SettingKey("table6", "chairs")
     claim = Claim("chairs_only_close", "A model trained only on chairs is only slightly worse than the "
                   "all-category model (here: by less than 0.03 IoU).",
                   f"Table 6: {paper.TABLE6['chairs_only']['mean']['iou']:.3f} against {paper.TABLE6['all']['mean']['iou']:.3f}",
-                  (Comparison(Cell(key, "nkf_chairs"), Cell(key, "nkf")),), threshold=-0.03)
+                  (Comparison(Cell(str(key), "nkf_chairs"), Cell(str(key), "nkf")),), threshold=-0.03)
     return Experiment("table6", "A model trained only on chairs vs the all-category model", (
         Setting(key, InputSpec(1000), p.categories, entries, p.per_category),), (claim,))
 
@@ -361,7 +400,7 @@ def fig9(p: Preset) -> Experiment:
             entries.append(_learned(f"{m}-1k", m, ModelJob(m)))
             if n != 1000 and m in p.density_models:
                 entries.append(_learned(m, m, ModelJob(m, n_points=n)))
-        settings.append(Setting(f"fig9/points={n}", InputSpec(n), p.categories, tuple(entries),
+        settings.append(Setting(fig9_key(n), InputSpec(n), p.categories, tuple(entries),
                                 p.fig9_per_category, {"points": n}))
     claim = Claim("density_generalises", "NKF trained at 1k points does as well at other densities as NKF "
                   "trained at each (here: within 0.03 IoU).", "Fig. 9: the two curves nearly coincide",
@@ -376,7 +415,7 @@ def weighted(p: Preset) -> Experiment:
     for noise in NOISE_LEVELS[1:]:
         entries = (_learned("nkf", "nkf", ModelJob("nkf", noise=noise)),
                    _learned("nkf_weighted", "nkf", ModelJob("nkf", (("weighted", True),), noise=noise)))
-        settings.append(Setting(f"weighted/noise={noise:g}", InputSpec(1000, noise=noise), p.categories, entries,
+        settings.append(Setting(weighted_key(noise), InputSpec(1000, noise=noise), p.categories, entries,
                                 p.per_category, {"noise": noise}))
     claim = Claim("weights_filter_noise", "Learned point weights (eq. 13) give smoother surfaces under noise than "
                   "the unweighted fit (measured by normal consistency).", "Fig. 5/10: qualitative",

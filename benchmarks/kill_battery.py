@@ -353,12 +353,13 @@ def temporaries(root: Path) -> list[Path]:
 
 
 def store_rows(db: Path) -> dict[str, tuple[str, str, dict]]:
-    """key -> (experiment/method/category/shape label, status, metrics) of a results store."""
+    """'experiment label key' -> (experiment/label/category/shape, status, metrics) of a results store."""
     if not db.is_file():
         return {}
     with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as con:
-        rows = con.execute("SELECT key, experiment, method, category, shape_id, status, metrics FROM results")
-        return {k: (f"{e} {m} {c}/{s}", st, json.loads(mt)) for k, e, m, c, s, st, mt in rows}
+        rows = con.execute("SELECT r.key, s.experiment, s.label, r.category, r.shape_id, r.status, r.metrics "
+                           "FROM shown AS s JOIN results AS r ON r.key = s.key")
+        return {f"{e} {m} {k}": (f"{e} {m} {c}/{s}", st, json.loads(mt)) for k, e, m, c, s, st, mt in rows}
 
 
 def same_number(a: float, b: float) -> bool:

@@ -25,7 +25,7 @@ import trimesh
 from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
-from benchmarks.experiments import (ABLATION, DEVIATIONS, FEATURE_DIMS, NOISE_LEVELS, PRESETS, SEEN, UNSEEN, Experiment,
+from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, Setting,
                                    experiments)
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
@@ -166,11 +166,15 @@ def _absent(page: Page, what: str) -> str:
 
 # ---- sections -------------------------------------------------------------------------------------------
 
-def section_table1(groups, page: Page) -> str:
-    labels = ("spsr", "onet", "conv_onet", "conv_onet_pm", "ns", "nkf")
+# Each section renders one experiment from its definition: its settings say where the rows are
+# shown and with which labels, in the order the tables list them.
+Groups = dict[str, dict[str, list[ResultRow]]]
+
+
+def section_table1(definition: Experiment, groups: Groups, page: Page) -> str:
     parts = []
-    for noise in NOISE_LEVELS:
-        exp = groups.get(f"table1/noise={noise:g}")
+    for setting in definition.settings:
+        exp, labels, noise = groups.get(setting.experiment), setting.labels, setting.params["noise"]
         if not exp:
             page.missing.append(f"Table 1 at noise {noise:g}")
             continue
@@ -185,11 +189,11 @@ def section_table1(groups, page: Page) -> str:
     return "".join(parts)
 
 
-def section_table2(groups, page: Page) -> str:
-    exp = groups.get("table2/partial")
+def section_table2(definition: Experiment, groups: Groups, page: Page) -> str:
+    setting = definition.settings[0]
+    exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
         return _absent(page, "Table 2 (completion)")
-    labels = ("conv_onet", "nkf")
     ref = {m: {k: v[0] for k, v in paper.TABLE2[m].items()} for m in paper.TABLE2}
     per_ref = {"conv_onet": {c: v["iou"] for c, v in paper.TABLE9["conv_onet_pm"].items()},
                "nkf": {c: v["iou"] for c, v in paper.TABLE9["nkf"].items()}}
@@ -198,12 +202,12 @@ def section_table2(groups, page: Page) -> str:
             + category_table(exp, labels, "iou", per_ref) + "</details>" + viewers(exp, labels, page))
 
 
-def section_table3(groups, page: Page) -> str:
-    exp = groups.get("table3/unseen")
+def section_table3(definition: Experiment, groups: Groups, page: Page) -> str:
+    setting = definition.settings[0]
+    exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
         return _absent(page, "Table 3 (out of category)")
-    labels = ("onet", "conv_onet", "conv_onet_pm", "ns", "nkf")
-    all_cat = groups.get("table1/noise=0", {})
+    all_cat = groups.get(setting.params["reference"], {})
     cats = {r.category for rows in exp.values() for r in rows}
     rows = []
     drops = {}
@@ -223,18 +227,18 @@ def section_table3(groups, page: Page) -> str:
              + "".join(rows) + "</tbody></table>")
     ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
     return (table + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
-            + f"<p class='note'>trained on {E(', '.join(SEEN))}; tested on "
-              f"{E(', '.join(c for c in UNSEEN if c in cats))}. The all-category reference is the Table 1 "
+            + f"<p class='note'>trained on {E(', '.join(setting.params['train_categories']))}; tested on "
+              f"{E(', '.join(c for c in setting.categories if c in cats))}. The all-category reference is the Table 1 "
               "noise-free model; where that is a shipped checkpoint it was trained longer than the preset's "
               "from-scratch budget, so the change also holds that difference in training.</p>"
             + viewers(exp, labels, page))
 
 
-def section_table4(groups, page: Page) -> str:
-    exp = groups.get("table4/rooms")
+def section_table4(definition: Experiment, groups: Groups, page: Page) -> str:
+    setting = definition.settings[0]
+    exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
         return _absent(page, "Table 4 (scenes)")
-    labels = ("conv_onet_walls", "conv_onet_no_walls", "spsr", "ns", "nkf")
     ref = {lab: {"chamfer": v.get("chamfer"), "normal_consistency": v.get("normal_consistency")}
            for lab, v in paper.TABLE4.items()}
     points = next(iter(exp.values()))[0].input.get("n_points")
@@ -243,40 +247,42 @@ def section_table4(groups, page: Page) -> str:
             + viewers(exp, labels, page))
 
 
-def section_table5(groups, page: Page) -> str:
-    exp = groups.get("table5/ablation")
+def section_table5(definition: Experiment, groups: Groups, page: Page) -> str:
+    setting = definition.settings[0]
+    exp = groups.get(setting.experiment)
     if not exp:
         return _absent(page, "Table 5 (ablation)")
-    labels = [f"nkf_d{d}_{s}" for s in ("nol1", "l1") for d in FEATURE_DIMS]
-    cases = common_cases(exp, labels)
+    cases = common_cases(exp, setting.labels)
+    grid = setting.params["grid"]  # {(with L1, feature dimension): label}
+    dims = sorted({d for _, d in grid})
     rows = []
     for with_l1 in (False, True):
         cells = []
-        for d in FEATURE_DIMS:
-            v = _mean(cases.get(f"nkf_d{d}_{'l1' if with_l1 else 'nol1'}", []), "iou")
+        for d in dims:
+            v = _mean(cases.get(grid[with_l1, d], []), "iou")
             cells.append(f"<td>{fmt(v)}</td><td class='paper'>{fmt(paper.TABLE5[with_l1][d])}</td>")
         rows.append(f"<tr><th>{'with' if with_l1 else 'without'} L1</th>{''.join(cells)}</tr>")
-    head = "".join(f"<th>d = {d}</th><th class='paper'>paper</th>" for d in FEATURE_DIMS)
+    head = "".join(f"<th>d = {d}</th><th class='paper'>paper</th>" for d in dims)
     return (f"<table><caption>mean IoU</caption><thead><tr><th></th>{head}</tr></thead>"
             f"<tbody>{''.join(rows)}</tbody></table>")
 
 
-def section_table6(groups, page: Page) -> str:
-    exp = groups.get("table6/chairs")
+def section_table6(definition: Experiment, groups: Groups, page: Page) -> str:
+    setting = definition.settings[0]
+    exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
         return _absent(page, "Table 6 (chairs only)")
-    labels = ("nkf_chairs", "nkf")
     ref = {"nkf_chairs": {c: v["iou"] for c, v in paper.TABLE6["chairs_only"].items()},
            "nkf": {c: v["iou"] for c, v in paper.TABLE6["all"].items()}}
     return (category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page))
 
 
-def section_table7(groups, page: Page) -> str:
+def section_table7(sources: Sequence[tuple[str, Setting, str]], groups: Groups, page: Page) -> str:
+    """NKF's stage timings in each (title, setting, paper column) of ``sources``."""
     stages = ("encoder", "solve", "evaluation", "marching_cubes")
     cols = []
-    for title, key, ref in (("objects (Table 1, noise-free)", "table1/noise=0", "shapenet"),
-                            ("scenes (Table 4)", "table4/rooms", "scannet")):
-        rows = [r for r in groups.get(key, {}).get("nkf", []) if r.status == "ok"]
+    for title, setting, ref in sources:
+        rows = [r for r in groups.get(setting.experiment, {}).get("nkf", []) if r.status == "ok"]
         if not rows:
             page.missing.append(f"Table 7 timings for {title}")
             continue
@@ -326,13 +332,13 @@ def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> st
     return _svg(fig)
 
 
-def section_fig9(groups, page: Page) -> str:
+def section_fig9(definition: Experiment, groups: Groups, page: Page) -> str:
     series: dict[str, list[tuple[int, float]]] = {}
-    for key, exp in groups.items():
-        if not key.startswith("fig9/points="):
+    for setting in definition.settings:
+        exp, n = groups.get(setting.experiment), setting.params["points"]
+        if not exp:
             continue
-        n = int(key.split("=")[1])
-        cases = common_cases(exp, list(exp))
+        cases = common_cases(exp, [label for label in setting.labels if label in exp])
         for lab, rows in cases.items():
             series.setdefault(lab, []).append((n, _mean(rows, "iou")))
     if not series:
@@ -352,12 +358,13 @@ def section_fig9(groups, page: Page) -> str:
             + "".join(f"<th>{n}</th>" for n in ns) + f"</tr></thead><tbody>{rows}</tbody></table>")
 
 
-def section_weighted(groups, page: Page) -> str:
+def section_weighted(definition: Experiment, groups: Groups, page: Page) -> str:
     parts = []
-    for noise in NOISE_LEVELS[1:]:
-        exp = groups.get(f"weighted/noise={noise:g}")
+    for setting in definition.settings:
+        exp = groups.get(setting.experiment)
         if exp:
-            parts.append(method_table(exp, ("nkf", "nkf_weighted"), TABLE_METRICS, None, f"noise σ = {noise:g}"))
+            parts.append(method_table(exp, setting.labels, TABLE_METRICS, None,
+                                      f"noise σ = {setting.params['noise']:g}"))
     if not parts:
         page.missing.append("weighted vs unweighted")
     return "".join(parts)
@@ -424,17 +431,30 @@ def section_models(plan: dict[str, Any]) -> str:
             "are marked budget-limited.</p>")
 
 
-SECTIONS: tuple[tuple[str, str, Callable], ...] = (
-    ("table1", "Table 1 / 8 — single-object reconstruction", section_table1),
-    ("table2", "Table 2 / 9 — completion from partial clouds", section_table2),
-    ("table3", "Table 3 — out-of-category generalisation", section_table3),
-    ("table4", "Table 4 — scenes", section_table4),
-    ("table5", "Table 5 — ablation", section_table5),
-    ("table6", "Table 6 — chairs-only model", section_table6),
-    ("table7", "Table 7 — timings", section_table7),
-    ("fig9", "Figure 9 — input density", section_fig9),
-    ("weighted", "Weighted kernel ridge regression under noise", section_weighted),
-)
+# how each experiment of benchmarks.experiments is drawn, and the heading it gets
+SECTIONS: dict[str, tuple[str, Callable[[Experiment, Groups, Page], str]]] = {
+    "table1": ("Table 1 / 8 — single-object reconstruction", section_table1),
+    "table2": ("Table 2 / 9 — completion from partial clouds", section_table2),
+    "table3": ("Table 3 — out-of-category generalisation", section_table3),
+    "table4": ("Table 4 — scenes", section_table4),
+    "table5": ("Table 5 — ablation", section_table5),
+    "table6": ("Table 6 — chairs-only model", section_table6),
+    "fig9": ("Figure 9 — input density", section_fig9),
+    "weighted": ("Weighted kernel ridge regression under noise", section_weighted),
+}
+TABLE7 = "Table 7 — timings"
+
+
+def timing_sources(exps: Sequence[Experiment]) -> list[tuple[str, Setting, str]]:
+    """Table 7's columns: NKF in Table 1's noise-free setting and in Table 4's, beside the paper's column."""
+    by_name = {exp.name: exp for exp in exps}
+    sources = []
+    if "table1" in by_name:
+        clean = next(s for s in by_name["table1"].settings if s.params.get("noise") == 0)
+        sources.append(("objects (Table 1, noise-free)", clean, "shapenet"))
+    if "table4" in by_name:
+        sources.append(("scenes (Table 4)", by_name["table4"].settings[0], "scannet"))
+    return sources
 
 STYLE = """
 body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1250px;padding:0 18px 40px;color:#222}
@@ -607,23 +627,31 @@ def build_report(results: Path, out: Path) -> Path:
     if compute_path.is_file():
         page.compute = _compute_lines(compute_path)
     toc = []
-    for key, title, section in SECTIONS:
-        body = section(groups, page)
+    exps = experiments_of(plan)
+
+    def add(key: str, title: str, body: str) -> None:
         if body:
             toc.append(f"<li><a href='#{key}'>{E(title)}</a></li>")
             page.sections.append(f"<section id='{key}'><h2>{E(title)}</h2>{body}</section>")
+
+    for exp in exps:
+        title, section = SECTIONS[exp.name]
+        add(exp.name, title, section(exp, groups, page))
+        if exp.name == "table6":  # Table 7 reads Tables 1 and 4's rows; it sits in the paper's order
+            add("table7", TABLE7, section_table7(timing_sources(exps), groups, page))
     models = section_models(plan)
     if models:
         toc.append("<li><a href='#models'>Models: budgets and convergence</a></li>")
         page.sections.append(f"<section id='models'><h2>Models: budgets and convergence</h2>{models}</section>")
-    other = sorted(k for k in groups if not any(k.startswith(s[0] + "/") for s in SECTIONS))
+    defined = {s.experiment for exp in exps for s in exp.settings}
+    other = sorted(k for k in groups if k not in defined)
     for key in other:
         exp = groups[key]
         labels = sorted(exp)
         page.sections.append(f"<section><h2>{E(key)}</h2>{method_table(exp, labels, TABLE_METRICS)}"
                              f"{category_table(exp, labels, 'iou')}{viewers(exp, labels, page)}</section>")
         toc.append(f"<li>{E(key)}</li>")
-    claims = claims_table(experiments_of(plan), groups, plan)
+    claims = claims_table(exps, groups, plan)
     doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>NKF reproduction leaderboard</title>"
            f"<script>{error_hook_script()}</script><style>{STYLE}</style></head><body>"
            f"<h1>Neural Kernel Fields: reproduction leaderboard</h1>"

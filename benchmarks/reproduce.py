@@ -169,18 +169,10 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
 
 
 def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dict[str, Path], log: Log) -> None:
-    """Evaluate one setting (rows already stored are skipped, identical ones copied)."""
-    methods: dict[str, dict[str, Any]] = {}
-    aliases: dict[str, str] = {}
-    for entry in setting.entries:
-        overrides = dict(entry.overrides)
-        if entry.job is not None:
-            overrides["checkpoint"] = str(checkpoints[entry.job.key])
-        methods[entry.label] = overrides
-        aliases[entry.label] = entry.method
+    """Evaluate one setting (rows already shown are skipped; computations another setting stored are shown here too)."""
     config = RunConfig(
         dataset=paths.objects, split="test", categories=setting.categories, per_category=setting.per_category,
-        methods=methods, aliases=aliases, input=setting.input,
+        entries=setting.entries, checkpoints=checkpoints, input=setting.input,
         extraction=ExtractionConfig(resolution=preset.resolution), experiment=setting.experiment,
         results=paths.out / "results.sqlite", meshes=paths.out / "meshes", metric_samples=preset.metric_samples)
     start = time.perf_counter()

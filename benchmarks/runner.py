@@ -16,6 +16,7 @@ import numpy as np
 import trimesh
 
 from benchmarks import methods as method_registry
+from benchmarks.experiments import Entry
 from benchmarks.metrics import EMPTY, GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.reconstruct import write_mesh_atomic
@@ -76,12 +77,14 @@ def list_cases(dataset: Path, split: str, categories: Iterable[str] | None = Non
 class RunConfig:
     """One benchmark run.
 
-    methods: method labels with config overrides, e.g. {"ns": {}, "spsr": {"depth": 9}}; a label is
-        a registered method name, or any name that ``aliases`` maps to one (e.g. {"nkf-1k": "nkf"}),
-        so one run can hold the same method with two checkpoints; rows are stored under the label.
+    entries: the methods to run, as experiments define them (label, registered method, config
+        overrides, model job); rows are shown under the label, so one run can hold the same method
+        twice, e.g. with two checkpoints.
+    checkpoints: the weights of each entry's model job, by job key (an entry's own 'checkpoint'
+        override serves where it has no job).
     input: how each case's input cloud is derived.
     extraction: grid settings for methods that extract a mesh from a field.
-    experiment: label stored with every row (tables and reports group by it).
+    experiment: the setting every row is shown under (tables and reports group by it).
     metric_samples: points sampled on each predicted surface.
     """
 
@@ -89,14 +92,23 @@ class RunConfig:
     split: str = "test"
     categories: tuple[str, ...] = ()
     per_category: int | None = None
-    methods: dict[str, dict[str, Any]] = field(default_factory=lambda: {"ns": {}, "spsr": {}})
-    aliases: dict[str, str] = field(default_factory=dict)
+    entries: tuple[Entry, ...] = (Entry("ns", "ns"), Entry("spsr", "spsr"))
+    checkpoints: dict[str, Path] = field(default_factory=dict)
     input: InputSpec = InputSpec()
     extraction: ExtractionConfig = ExtractionConfig()
     experiment: str = "default"
     results: Path = Path("results/results.sqlite")
     meshes: Path = Path("results/meshes")
     metric_samples: int = 100_000
+
+    def overrides(self, entry: Entry) -> dict[str, Any]:
+        """The method config overrides of ``entry``, its job's checkpoint included."""
+        overrides = dict(entry.overrides)
+        if entry.job is not None:
+            if entry.job.key not in self.checkpoints:
+                raise KeyError(f"{entry.label}: no checkpoint for model job {entry.job.key!r}")
+            overrides["checkpoint"] = str(self.checkpoints[entry.job.key])
+        return overrides
 
 
 @dataclass
@@ -110,17 +122,18 @@ class RunSummary:
     failures: list[str] = field(default_factory=list)
 
 
-def row_key(experiment: str, method: str, cfg_hash: str, checkpoint: str, case: Case, spec: InputSpec,
+def row_key(method: str, cfg_hash: str, checkpoint: str, case: Case, spec: InputSpec,
             extraction: ExtractionConfig, metric_samples: int) -> str:
-    """Hash of everything that determines a row."""
-    payload = {"experiment": experiment, "method": method, "config": cfg_hash, "checkpoint": checkpoint,
+    """Hash of everything that determines a computation (not where it is shown)."""
+    # the empty 'experiment' keeps the keys of results stored before experiments moved to a join table
+    payload = {"experiment": "", "method": method, "config": cfg_hash, "checkpoint": checkpoint,
                "case": [case.category, case.shape_id, case.fingerprint], "input": dataclasses.asdict(spec),
                "extraction": dataclasses.asdict(extraction), "metric_samples": metric_samples,
                "metric_version": METRIC_VERSION}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
-def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunConfig, key: str) -> ResultRow:
+def run_case(method, entry: Entry, cfg_hash: str, case: Case, config: RunConfig, key: str) -> ResultRow:
     """Reconstruct and score one case; failures become rows with status 'failed'."""
     shape = load_shape(case.path)
     cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, config.input)
@@ -132,7 +145,7 @@ def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunCon
         if len(recon.mesh.faces) == 0:
             status, error = "failed", "empty mesh (the field has no zero crossing in the box)"
         else:
-            out = config.meshes / config.experiment / f"{method_name}-{cfg_hash}" / case.category / f"{case.shape_id}.ply"
+            out = config.meshes / entry.method / case.category / case.shape_id / f"{key[:20]}.ply"
             write_mesh_atomic(recon.mesh, out, file_type="ply")
             mesh_path = str(out)
     except (ReconstructionError, InputError) as exc:
@@ -147,7 +160,7 @@ def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunCon
         metrics = EMPTY.as_dict()
     timings["metrics"] = time.perf_counter() - start
     return ResultRow(
-        key=key, experiment=config.experiment, method=method_name, config_hash=cfg_hash,
+        key=key, experiment=config.experiment, method=entry.label, registered=entry.method, config_hash=cfg_hash,
         config=json.loads(method_registry.config_json(method.config)),
         checkpoint_hash=getattr(method, "checkpoint_hash", "none"), dataset=str(case.dataset),
         category=case.category, shape_id=case.shape_id,
@@ -157,39 +170,33 @@ def run_case(method, method_name: str, cfg_hash: str, case: Case, config: RunCon
 
 
 def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None = None) -> RunSummary:
-    """Run every (method, case) pair not yet stored; returns counts."""
+    """Run every (entry, case) pair not yet shown; a computation stored for another entry or experiment is shown, not redone."""
     cases = list_cases(config.dataset, config.split, config.categories or None, config.per_category)
-    built = {label: method_registry.build(config.aliases.get(label, label), overrides)
-             for label, overrides in config.methods.items()}
+    labels = [e.label for e in config.entries]
+    if len(set(labels)) != len(labels):
+        raise KeyError(f"a run's labels must differ: {', '.join(labels)}")
+    built = {e.label: (e, *method_registry.build(e.method, config.overrides(e))) for e in config.entries}
     summary = RunSummary()
-    remove_stale_temporaries(config.meshes / config.experiment, recursive=True)  # meshes a kill cut short
-    jobs = [(name, case) for name in built for case in cases]
+    remove_stale_temporaries(config.meshes, recursive=True)  # meshes a kill cut short
+    jobs = [(label, case) for label in built for case in cases]
     with ResultStore(config.results) as store:
         iterator = progress(jobs, len(jobs)) if progress else jobs
-        for name, case in iterator:
-            method, method_config = built[name]
-            cfg_hash = method_registry.config_hash(name, method_config, getattr(method, "checkpoint_hash", ""))
-            key = row_key(config.experiment, name, cfg_hash, getattr(method, "checkpoint_hash", "none"), case,
-                          config.input, config.extraction, config.metric_samples)
-            if store.has(key):
+        for label, case in iterator:
+            entry, method, method_config = built[label]
+            checkpoint = getattr(method, "checkpoint_hash", "none")
+            cfg_hash = method_registry.config_hash(entry.method, method_config, getattr(method, "checkpoint_hash", ""))
+            key = row_key(entry.method, cfg_hash, checkpoint, case, config.input, config.extraction,
+                          config.metric_samples)
+            if store.has(key, config.experiment, label):
                 summary.skipped += 1
-                continue
-            # the same computation stored for another experiment or label is copied, not redone
-            content = row_key("", config.aliases.get(name, name),
-                              method_registry.config_hash(config.aliases.get(name, name), method_config,
-                                                          getattr(method, "checkpoint_hash", "")),
-                              getattr(method, "checkpoint_hash", "none"), case, config.input, config.extraction,
-                              config.metric_samples)
-            earlier = store.find_content(content)
-            if earlier is not None:
-                store.put(dataclasses.replace(earlier, key=key, experiment=config.experiment, method=name,
-                                              config_hash=cfg_hash), content)
+            elif store.has(key):
+                store.show(key, config.experiment, label)
                 summary.reused += 1
-                continue
-            row = run_case(method, name, cfg_hash, case, config, key)
-            store.put(row, content)
-            summary.done += 1
-            if row.status != "ok":
-                summary.failed += 1
-                summary.failures.append(f"{name} on {case.name}: {row.error}")
+            else:
+                row = run_case(method, entry, cfg_hash, case, config, key)
+                store.put(row)
+                summary.done += 1
+                if row.status != "ok":
+                    summary.failed += 1
+                    summary.failures.append(f"{label} on {case.name}: {row.error}")
     return summary

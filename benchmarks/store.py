@@ -1,7 +1,8 @@
-"""The results store: SQLite, one row per (experiment, method, config, checkpoint, case, input).
+"""The results store: SQLite, one row per computation (method, config, checkpoint, case, input, extraction).
 
-A row's key is a hash of everything that determines it, so a rerun skips
-finished rows, and a killed run (one transaction per row, WAL journal) loses at
+A computation's key is a hash of everything that determines it; the experiments and method labels
+that show it are a join table beside it, so a result two tables share is computed and stored once,
+and a rerun skips what is stored.  A killed run (one transaction per row, WAL journal) loses at
 most the row in flight and never duplicates one.
 """
 
@@ -16,8 +17,7 @@ from typing import Any
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS results (
     key TEXT PRIMARY KEY,
-    experiment TEXT NOT NULL,
-    method TEXT NOT NULL,
+    registered TEXT NOT NULL,
     config_hash TEXT NOT NULL,
     config TEXT NOT NULL,
     checkpoint_hash TEXT NOT NULL,
@@ -33,17 +33,42 @@ CREATE TABLE IF NOT EXISTS results (
     provenance TEXT NOT NULL,
     created TEXT NOT NULL
 );
-CREATE INDEX IF NOT EXISTS by_experiment ON results (experiment, method);
-CREATE TABLE IF NOT EXISTS content (
-    content_key TEXT PRIMARY KEY,
-    key TEXT NOT NULL
+CREATE TABLE IF NOT EXISTS shown (
+    experiment TEXT NOT NULL,
+    label TEXT NOT NULL,
+    key TEXT NOT NULL REFERENCES results (key),
+    PRIMARY KEY (experiment, label, key)
 );
+CREATE INDEX IF NOT EXISTS shown_by_key ON shown (key);
+"""
+
+# Before the join table, one results row per (experiment, label) held a copy of its computation, and
+# a `content` table mapped each computation's hash to the first such row.
+_MIGRATE_V1 = """
+ALTER TABLE results RENAME TO results_v1;
+{schema}
+INSERT OR IGNORE INTO results
+    SELECT COALESCE(c.content_key, r.key), '', r.config_hash, r.config, r.checkpoint_hash, r.dataset, r.category,
+           r.shape_id, r.input, r.status, r.error, r.metrics, r.timings, r.mesh_path, r.provenance, r.created
+    FROM results_v1 AS r LEFT JOIN content AS c ON c.key = r.key ORDER BY r.rowid;
+INSERT OR IGNORE INTO shown
+    SELECT r.experiment, r.method, COALESCE(c.content_key, r.key)
+    FROM results_v1 AS r LEFT JOIN content AS c ON c.key = r.key;
+DROP TABLE results_v1;
+DROP TABLE content;
+DROP INDEX IF EXISTS by_experiment;
 """
 
 
 @dataclass(frozen=True)
 class ResultRow:
-    """One scored reconstruction. status: 'ok' | 'failed' (error says why; metrics are the empty scores)."""
+    """One scored reconstruction as an experiment shows it.
+
+    key: the hash of the computation (the same for every experiment and label that shows it);
+    experiment, method: where it is shown: the setting and the method label (e.g. 'nkf-1k');
+    registered: the registered method that computed it ('' in rows migrated from the first schema).
+    status: 'ok' | 'failed' (error says why; metrics are the empty scores).
+    """
 
     key: str
     experiment: str
@@ -62,13 +87,15 @@ class ResultRow:
     mesh_path: str
     provenance: dict[str, Any] = field(default_factory=dict)
     created: str = ""
+    registered: str = ""
 
 
 _JSON_FIELDS = ("config", "input", "metrics", "timings", "provenance")
+_SHOWN = ("experiment", "method")  # ResultRow fields that come from the `shown` join, not from `results`
 
 
 class ResultStore:
-    """Thin facade over the SQLite file at ``path``."""
+    """Thin facade over the SQLite file at ``path``: computations in ``results``, where they are shown in ``shown``."""
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
@@ -76,6 +103,9 @@ class ResultStore:
         self._db = sqlite3.connect(self.path, timeout=60)
         self._db.execute("PRAGMA journal_mode=WAL")
         self._db.execute("PRAGMA synchronous=NORMAL")
+        columns = {r[1] for r in self._db.execute("PRAGMA table_info(results)")}
+        if "experiment" in columns:  # the first schema: migrate in one transaction
+            self._db.executescript("BEGIN;" + _MIGRATE_V1.format(schema=SCHEMA) + "COMMIT;")
         self._db.executescript(SCHEMA)
 
     def close(self) -> None:
@@ -87,52 +117,47 @@ class ResultStore:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def has(self, key: str) -> bool:
-        return self._db.execute("SELECT 1 FROM results WHERE key = ?", (key,)).fetchone() is not None
+    def has(self, key: str, experiment: str | None = None, method: str | None = None) -> bool:
+        """Whether computation ``key`` is stored (and, given them, shown in ``experiment`` as ``method``)."""
+        if experiment is None:
+            return self._db.execute("SELECT 1 FROM results WHERE key = ?", (key,)).fetchone() is not None
+        return self._db.execute("SELECT 1 FROM shown WHERE experiment = ? AND label = ? AND key = ?",
+                                (experiment, method, key)).fetchone() is not None
 
-    def put(self, row: ResultRow, content_key: str | None = None) -> bool:
-        """Insert ``row`` in its own transaction; False if its key was already stored.
+    def show(self, key: str, experiment: str, method: str) -> bool:
+        """Show the stored computation ``key`` in ``experiment`` as ``method``; False if it already was."""
+        with self._db:
+            cursor = self._db.execute("INSERT OR IGNORE INTO shown (experiment, label, key) VALUES (?, ?, ?)",
+                                      (experiment, method, key))
+        return cursor.rowcount == 1
 
-        ``content_key`` (a hash of what was computed, without the experiment label) lets
-        :meth:`find_content` hand the row to another experiment that needs the same result.
-        """
-        values = {name: getattr(row, name) for name in ResultRow.__dataclass_fields__}
+    def put(self, row: ResultRow) -> bool:
+        """Store ``row``'s computation and where it is shown, in one transaction; False if both were stored."""
+        values = {name: getattr(row, name) for name in ResultRow.__dataclass_fields__ if name not in _SHOWN}
         for name in _JSON_FIELDS:
             values[name] = json.dumps(values[name], sort_keys=True)
         columns = ", ".join(values)
         marks = ", ".join("?" for _ in values)
         with self._db:
-            cursor = self._db.execute(f"INSERT OR IGNORE INTO results ({columns}) VALUES ({marks})",
-                                      tuple(values.values()))
-            if content_key is not None:
-                self._db.execute("INSERT OR IGNORE INTO content (content_key, key) VALUES (?, ?)",
-                                 (content_key, row.key))
-        return cursor.rowcount == 1
-
-    def find_content(self, content_key: str) -> ResultRow | None:
-        """The stored row computed with ``content_key``, if any."""
-        found = self._db.execute("SELECT key FROM content WHERE content_key = ?", (content_key,)).fetchone()
-        if found is None:
-            return None
-        rows = self._select("SELECT * FROM results WHERE key = ?", [found[0]])
-        return rows[0] if rows else None
+            new = self._db.execute(f"INSERT OR IGNORE INTO results ({columns}) VALUES ({marks})",
+                                   tuple(values.values())).rowcount
+            new += self._db.execute("INSERT OR IGNORE INTO shown (experiment, label, key) VALUES (?, ?, ?)",
+                                    (row.experiment, row.method, row.key)).rowcount
+        return new > 0
 
     def rows(self, experiment: str | None = None, method: str | None = None) -> list[ResultRow]:
-        """Stored rows, optionally filtered, in a stable order."""
-        query, args = "SELECT * FROM results", []
-        clauses = []
+        """Stored rows as shown, optionally filtered, in a stable order."""
+        query = "SELECT s.experiment, s.label AS method, r.* FROM shown AS s JOIN results AS r ON r.key = s.key"
+        clauses, args = [], []
         if experiment is not None:
-            clauses.append("experiment = ?")
+            clauses.append("s.experiment = ?")
             args.append(experiment)
         if method is not None:
-            clauses.append("method = ?")
+            clauses.append("s.label = ?")
             args.append(method)
         if clauses:
             query += " WHERE " + " AND ".join(clauses)
-        query += " ORDER BY experiment, method, category, shape_id, key"
-        return self._select(query, args)
-
-    def _select(self, query: str, args: list[Any]) -> list[ResultRow]:
+        query += " ORDER BY s.experiment, s.label, r.category, r.shape_id, r.key"
         cursor = self._db.execute(query, args)
         names = [d[0] for d in cursor.description]
         out = []

@@ -1,3 +1,5 @@
+import dataclasses
+import json
 import os
 import signal
 import sqlite3
@@ -6,6 +8,7 @@ import sys
 import time
 
 from conftest import ROOT
+from benchmarks.experiments import Entry
 from benchmarks.methods import METHODS
 from benchmarks.runner import RunConfig, list_cases, run
 from benchmarks.store import ResultStore
@@ -16,7 +19,14 @@ from nkf.extraction import ExtractionConfig
 FAST = ExtractionConfig(resolution=32)
 
 
-def _config(tmp_path, dataset, **kw):
+def _entries(methods, aliases=None):
+    """Run entries from {label: overrides}, each label running the method ``aliases`` maps it to (default itself)."""
+    return tuple(Entry(label, (aliases or {}).get(label, label), overrides=tuple(o.items())) for label, o in methods.items())
+
+
+def _config(tmp_path, dataset, methods=None, aliases=None, **kw):
+    if methods is not None:
+        kw["entries"] = _entries(methods, aliases)
     base = dict(dataset=dataset, input=InputSpec(n_points=300), extraction=FAST, results=tmp_path / "r.sqlite",
                 meshes=tmp_path / "meshes", metric_samples=5000)
     base.update(kw)
@@ -95,7 +105,9 @@ def test_same_computation_under_another_experiment_or_label_is_reused(tmp_path, 
     with ResultStore(tmp_path / "r.sqlite") as store:
         a, b = store.rows(experiment="a"), store.rows(experiment="b", method="poisson")
     assert [r.metrics for r in a] == [r.metrics for r in b] and {r.method for r in b} == {"poisson"}
-    assert len({r.key for r in a + b}) == 8
+    assert {r.key for r in a} == {r.key for r in b} and {r.registered for r in a + b} == {"spsr"}
+    with ResultStore(tmp_path / "r.sqlite") as store:  # stored once, shown twice
+        assert len({r.key for r in store.rows()}) == 8 and len(store.rows()) == 12
 
 
 def test_failures_are_recorded_and_the_run_goes_on(tmp_path, tiny_dataset):
@@ -141,8 +153,9 @@ def test_killed_run_resumes_without_lost_or_duplicated_rows(tmp_path, tiny_datas
     assert result.returncode == 0, result.stderr
     with sqlite3.connect(results) as db:
         keys = [k for (k,) in db.execute("SELECT key FROM results")]
-        pairs = db.execute("SELECT method, category, shape_id FROM results").fetchall()
-    assert len(keys) == 8 == len(set(keys)) == len(set(pairs))
+        pairs = db.execute("SELECT registered, category, shape_id FROM results").fetchall()
+        shown = db.execute("SELECT COUNT(*) FROM shown").fetchone()[0]
+    assert len(keys) == 8 == len(set(keys)) == len(set(pairs)) == shown
     assert "already stored" in result.stdout
 
 
@@ -159,3 +172,44 @@ def test_run_cli_errors(cli, tmp_path, tiny_dataset):
     (tmp_path / "notdata").mkdir()
     r = cli("run", "--dataset", str(tmp_path / "notdata"))
     assert r.returncode == 2 and "not a dataset folder" in r.stderr
+
+
+V1_SCHEMA = """
+CREATE TABLE results (key TEXT PRIMARY KEY, experiment TEXT NOT NULL, method TEXT NOT NULL, config_hash TEXT NOT NULL,
+    config TEXT NOT NULL, checkpoint_hash TEXT NOT NULL, dataset TEXT NOT NULL, category TEXT NOT NULL,
+    shape_id TEXT NOT NULL, input TEXT NOT NULL, status TEXT NOT NULL, error TEXT NOT NULL, metrics TEXT NOT NULL,
+    timings TEXT NOT NULL, mesh_path TEXT NOT NULL, provenance TEXT NOT NULL, created TEXT NOT NULL);
+CREATE INDEX by_experiment ON results (experiment, method);
+CREATE TABLE content (content_key TEXT PRIMARY KEY, key TEXT NOT NULL);
+"""
+
+
+def test_a_store_of_the_first_schema_is_migrated_and_a_rerun_finds_its_rows(tmp_path, tiny_dataset):
+    config = _config(tmp_path, tiny_dataset, methods={"spsr": {}}, experiment="a")
+    assert run(config).done == 4
+    with ResultStore(config.results) as store:
+        rows = store.rows()
+    # the same rows as the first schema stored them: one per (experiment, label) under a key that named
+    # both, the computation's hash in `content`, and a copy shown in experiment b
+    old = tmp_path / "v1.sqlite"
+    db = sqlite3.connect(old)
+    db.executescript(V1_SCHEMA)
+    columns = ("key", "experiment", "method", "config_hash", "config", "checkpoint_hash", "dataset", "category",
+               "shape_id", "input", "status", "error", "metrics", "timings", "mesh_path", "provenance", "created")
+    for i, row in enumerate(rows):
+        for experiment in ("a", "b"):
+            values = {c: getattr(row, c) for c in columns}
+            values.update(key=f"{experiment}{i}", experiment=experiment,
+                          **{c: json.dumps(values[c]) for c in ("config", "input", "metrics", "timings", "provenance")})
+            db.execute(f"INSERT INTO results VALUES ({', '.join('?' * len(columns))})", [values[c] for c in columns])
+        db.execute("INSERT INTO content VALUES (?, ?)", (row.key, f"a{i}"))
+    db.commit()
+    db.close()
+    with ResultStore(old) as store:
+        migrated_a, migrated_b = store.rows(experiment="a"), store.rows(experiment="b")
+    assert [(r.key, r.metrics) for r in migrated_a] == [(r.key, r.metrics) for r in rows]
+    assert {r.key for r in migrated_b} == {f"b{i}" for i in range(4)}  # copies keep their own keys
+    again = run(dataclasses.replace(config, results=old))
+    assert again.skipped == 4 and again.done == 0
+    tables = {r[0] for r in sqlite3.connect(old).execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    assert tables == {"results", "shown"}
