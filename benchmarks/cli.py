@@ -282,6 +282,9 @@ def add_reproduce_parser(commands: argparse._SubParsersAction) -> None:
     rep.add_argument("--no-report", action="store_true", help="do not rebuild the report at the end")
     rep.add_argument("--retrain", action="store_true",
                      help="train the model zoo's jobs from scratch with its recipe and data instead of using its weights")
+    rep.add_argument("--trained-only", action="store_true",
+                     help="train nothing: evaluate the methods whose models exist (zoo, shipped, or finished here) "
+                          "and leave the others out of the tables")
     rep.set_defaults(handler=run_reproduce)
 
     report = commands.add_parser("report", help="write the HTML leaderboard of a results folder",
@@ -298,6 +301,8 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
 
     names = None if "all" in args.experiments else tuple(args.experiments)
     preset = PRESETS[args.preset]
+    if args.retrain and args.trained_only:
+        parser.error("--retrain trains the zoo's models, --trained-only trains nothing: choose one")
     try:
         experiments(preset, names)  # the one place that knows the names; fails before anything is built
     except KeyError as exc:
@@ -305,7 +310,7 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     paths = Paths.of(preset, args.out, args.data)
     try:
         reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True),
-                  retrain=args.retrain)
+                  retrain=args.retrain, trained_only=args.trained_only)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2

@@ -42,6 +42,13 @@ MODELS: Registry[ModelSpec] = Registry("model")
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "checkpoints"
 
 
+def default_checkpoint(model: str) -> Path:
+    """The weights a learned method uses unless told otherwise: the model zoo's all-category
+    noise-free 1k model where the zoo has it, else the shipped ``checkpoints/<model>.pt``."""
+    zoo = CHECKPOINTS / "zoo" / f"{model},all,noise=0,n=1000" / "model.pt"  # benchmarks.zoo's folder of that job
+    return zoo if zoo.is_file() else CHECKPOINTS / f"{model}.pt"
+
+
 def _neural_splines(config):
     from baselines.neural_splines import NeuralSplines
 
@@ -74,7 +81,7 @@ def _register_builtin() -> None:
             return LearnedMethod(spec.name, spec.build, spec.config_type, config)
 
         def default_config(spec=spec):
-            return LearnedMethodConfig(checkpoint=str(CHECKPOINTS / f"{spec.name}.pt"))
+            return LearnedMethodConfig(checkpoint=str(default_checkpoint(spec.name)))
 
         METHODS.add(spec.name, MethodSpec(spec.name, default_config, factory, spec.description))
 

@@ -183,11 +183,23 @@ def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dic
         f"{summary.skipped} stored, {summary.failed} failed")
 
 
+def trained_model(job: ModelJob, preset: Preset, paths: Paths) -> Path | None:
+    """The checkpoint of ``job`` if one exists without training: the zoo's, the shipped one, or a finished run here."""
+    found = shipped_match(job, preset)
+    if found is not None:
+        return found
+    base = finetune_base(job) if preset.finetune_steps else None
+    final = paths.out / "models" / (job.key + (",finetuned" if base else "")) / "model.pt"
+    return final if final.is_file() else None
+
+
 def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
-              log: Log = print, retrain: bool = False) -> dict[str, Any]:
+              log: Log = print, retrain: bool = False, trained_only: bool = False) -> dict[str, Any]:
     """Data, models and rows for the experiments ``names`` (default all); returns the plan written.
 
     retrain: train the zoo's jobs from scratch with its recipe (see :func:`ensure_model`).
+    trained_only: train nothing; methods whose model is not trained yet are left out of the tables
+        (and listed in the plan's ``untrained``).
     """
     exps = experiments(preset, names)
     needed = jobs(exps)
@@ -201,7 +213,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
     checkpoints: dict[str, Path] = {}
     plan = {"preset": dataclasses.asdict(preset), "experiments": [e.name for e in exps],
             "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {},
-            "needed": plan_jobs}
+            "needed": plan_jobs, "untrained": []}
 
     def write_plan() -> None:
         write_text_atomic(paths.out / "plan.json", dumps_json(plan))
@@ -210,12 +222,20 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
     for exp in exps:
         for setting in exp.settings:
             for entry in setting.entries:
-                if entry.job is not None and entry.job.key not in checkpoints:
-                    path = ensure_model(entry.job, preset, paths, threads, log, retrain)
-                    checkpoints[entry.job.key] = path
-                    plan["jobs"][entry.job.key] = checkpoint_summary(path)
-                    write_plan()
-            run_setting(setting, preset, paths, checkpoints, log)
+                job = entry.job
+                if job is None or job.key in checkpoints or job.key in plan["untrained"]:
+                    continue
+                path = (trained_model(job, preset, paths) if trained_only
+                        else ensure_model(job, preset, paths, threads, log, retrain))
+                if path is None:
+                    log(f"{job.key}: not trained yet, left out (--trained-only)")
+                    plan["untrained"].append(job.key)
+                    continue
+                checkpoints[job.key] = path
+                plan["jobs"][job.key] = checkpoint_summary(path)
+                write_plan()
+            ready = tuple(e for e in setting.entries if e.job is None or e.job.key in checkpoints)
+            run_setting(dataclasses.replace(setting, entries=ready), preset, paths, checkpoints, log)
     write_plan()
     return plan
 

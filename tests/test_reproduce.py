@@ -58,7 +58,7 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
     reproduce(None, TINY, paths, log=lines.append)
     db = paths.out / "results.sqlite"
     with sqlite3.connect(db) as con:
-        experiments_stored = {r[0] for r in con.execute("select distinct experiment from results")}
+        experiments_stored = {r[0] for r in con.execute("select distinct experiment from shown")}
         count = con.execute("select count(*) from results").fetchone()[0]
     assert {"table1/noise=0", "table1/noise=0.005", "table2/partial", "table3/unseen", "table4/rooms",
             "table5/ablation", "table6/chairs", "fig9/points=250", "weighted/noise=0.0025"} <= experiments_stored
@@ -87,6 +87,13 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
     with sqlite3.connect(db) as con:
         assert con.execute("select count(*) from results").fetchone()[0] == count
     assert len((paths.out / "compute.jsonl").read_text().splitlines()) == len(compute)  # nothing new was done
+    # --trained-only evaluates what exists (the shipped NKF) and leaves the untrained chairs-only model out
+    only = Paths.of(TINY, tmp_path / "only", tmp_path / "data")
+    lines = []
+    plan = reproduce(("table6",), TINY, only, log=lines.append, trained_only=True)
+    assert plan["untrained"] == ["nkf,chair,noise=0,n=1000"] and not [x for x in lines if x.startswith("train ")]
+    with sqlite3.connect(only.out / "results.sqlite") as con:
+        assert {r[0] for r in con.execute("select distinct label from shown")} == {"nkf"}
     with open(paths.out / "compute.jsonl", "a") as f:
         f.write('{"kind": "train", "wall')  # a line cut short by a kill does not break the report
     index = build_report(paths.out, paths.out / "report")

@@ -116,3 +116,14 @@ def test_each_study_variant_changes_one_factor_of_the_zoo_recipe():
         changed += [f"backbone.{f.name}" for f in dataclasses.fields(model.backbone)
                     if getattr(model.backbone, f.name) != getattr(base_model.backbone, f.name)]
         assert len(changed) == (name != "baseline"), (name, changed)
+
+
+def test_learned_methods_default_to_the_zoo_model_where_it_has_one():
+    from benchmarks.experiments import ModelJob
+    from benchmarks.methods import CHECKPOINTS, METHODS, default_checkpoint
+
+    assert default_checkpoint("nkf") == zoo.entry_path(ModelJob("nkf").key)  # committed
+    for model in MODELS.names():
+        entry = zoo.entry_path(ModelJob(model).key)
+        assert default_checkpoint(model) == (entry if entry.is_file() else CHECKPOINTS / f"{model}.pt")
+        assert METHODS[model].default_config().checkpoint == str(default_checkpoint(model))
