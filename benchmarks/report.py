@@ -79,7 +79,7 @@ def method_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], me
     stats = {m: {lab: stat(cases.get(lab, []), m) for lab in labels} for m in metrics}
     rank = {m: ranks({lab: s.mean for lab, s in stats[m].items()}, m) for m in metrics}
     head = "".join(f"<th>{E(METRICS[m].label)} {'↑' if METRICS[m].higher_is_better else '↓'}</th>"
-                   + (f"<th class='paper'>paper</th>" if paper_values is not None and m in PAPER_METRIC else "")
+                   + ("<th class='paper'>paper</th>" if paper_values is not None and m in PAPER_METRIC else "")
                    for m in metrics)
     body = []
     for lab in labels:
@@ -455,6 +455,7 @@ def timing_sources(exps: Sequence[Experiment]) -> list[tuple[str, Setting, str]]
     if "table4" in by_name:
         sources.append(("scenes (Table 4)", by_name["table4"].settings[0], "scannet"))
     return sources
+
 
 STYLE = """
 body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1250px;padding:0 18px 40px;color:#222}

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import trimesh
 
 from benchmarks import methods as method_registry
 from benchmarks.experiments import Entry
