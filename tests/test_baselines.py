@@ -79,9 +79,13 @@ def test_a_singular_float32_gram_is_solved_in_float64_not_an_error():
     assert int(torch.linalg.cholesky_ex(gram)[1]) != 0  # plain float32 Cholesky fails without ridge
     alpha = ridge_solve(gram, y, 0.0)
     assert alpha.dtype == torch.float32 and torch.isfinite(alpha).all()
-    # with the duplicates the fit can only give each pair the mean of its two targets
-    fitted = gram.double() @ alpha.double()
-    np.testing.assert_allclose(fitted[:40].numpy(), ((y[:40] + y[40:]) / 2).double().numpy(), atol=0.1)
+    # with the duplicates the fit can only give each pair one value, ideally the mean of its two
+    # targets; how close it gets depends on the ridge the fallback needed, which differs between
+    # CPUs (on an AMD EPYC the worst pair is 0.14 off, 14 % of the means' norm), so the bound is loose
+    fitted = (gram.double() @ alpha.double()).numpy()
+    means = ((y[:40] + y[40:]) / 2).double().numpy()
+    np.testing.assert_allclose(fitted[:40], fitted[40:], atol=1e-4)
+    assert np.linalg.norm(fitted[:40] - means) < 0.3 * np.linalg.norm(means)
     # the differentiable solve takes the same path, and its gradients are finite
     g = gram.clone().requires_grad_(True)
     ridge_solve_differentiable(g, y, 0.0).sum().backward()

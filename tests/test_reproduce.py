@@ -8,6 +8,7 @@ import sqlite3
 import pytest
 
 from benchmarks.browser import find_chromium, open_page
+from benchmarks import zoo
 from benchmarks.experiments import PRESETS, ModelJob, experiments, jobs
 from benchmarks.reproduce import Paths, reproduce, shipped_match, train_config
 from benchmarks.report import build_report
@@ -36,12 +37,19 @@ def test_jobs_are_shared_across_tables():
 
 def test_shipped_weights_stand_in_only_for_their_own_job():
     exps = experiments(PRESETS["quick"])
-    matched = {j.key for j in jobs(exps) if shipped_match(j, PRESETS["quick"])}
+    matched = {j.key: shipped_match(j, PRESETS["quick"]) for j in jobs(exps)}
+    matched = {k: path for k, path in matched.items() if path is not None}
     assert "nkf,all,noise=0,n=1000" in matched
-    assert not any("noise=0.005" in k or "partial" in k or "n=250" in k for k in matched)
+    # a legacy file only for its own noise-free all-category job; a zoo entry only for the job it was trained as
+    for key, path in matched.items():
+        if path.parent.parent == zoo.ZOO:
+            assert path.parent.name == key
+        else:
+            assert path.name == key.split(",")[0] + ".pt" and key.endswith(",all,noise=0,n=1000")
+    assert not any("n=250" in k for k in matched)
     assert not any(shipped_match(j, PRESETS["full"]) for j in jobs(exps))
     # the ablation trains its own noise-free d=16 model, with the ablation's budget
-    assert "nkf,all,noise=0,n=1000,ablation" in {j.key for j in jobs(exps)} - matched
+    assert "nkf,all,noise=0,n=1000,ablation" in {j.key for j in jobs(exps)} - set(matched)
 
 
 def test_ablation_models_share_one_budget(tmp_path):
