@@ -90,8 +90,18 @@ def parent(job: ModelJob) -> ModelJob | None:
     return finetune_base(job)
 
 
+# Completion is the harder change of inputs: NKF's 400-step fine-tune on partial clouds was still
+# gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494), so partial jobs fine-tune longer.
+PARTIAL_FINETUNE_STEPS = 1500
+
+
 def recipe(job: ModelJob) -> Recipe:
-    return (RECIPES if parent(job) is None else FINETUNE)[job.model]
+    if parent(job) is None:
+        return RECIPES[job.model]
+    plan = FINETUNE[job.model]
+    if job.partial:
+        plan = dataclasses.replace(plan, steps=PARTIAL_FINETUNE_STEPS, val_every=250)
+    return plan
 
 
 def dataset_of(job: ModelJob, data: Path) -> Path:

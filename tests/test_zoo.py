@@ -28,6 +28,7 @@ def test_the_zoo_holds_every_table_model_but_the_ablation_and_per_density_ones()
         base = zoo.parent(job)  # fine-tunes start from a zoo job on the same categories, never another's
         assert base is None or (base.key in keys and base.categories == job.categories and not zoo.parent(base))
         assert (config.init != "") == (base is not None)
+        assert base is None or config.steps == (zoo.PARTIAL_FINETUNE_STEPS if job.partial else zoo.FINETUNE[job.model].steps)
         assert config.schedule == "cosine" and config.ema > 0 and config.val_shapes == 4 and config.batch_shapes > 1
         assert config.l1_weight == MODELS[job.model].l1_weight
 
