@@ -348,7 +348,8 @@ def add_zoo_parser(commands: argparse._SubParsersAction) -> None:
         "zoo", help="train, publish and list the model zoo (the checkpoints the quick reproduction uses)",
         description="The model zoo: one recipe per model (several shapes per step, warm-up, cosine decay, EMA), "
                     "trained on the `zoo` dataset for every model the quick experiments need. `train` resumes "
-                    "where a killed run stopped; `publish` copies a finished run into checkpoints/zoo/.",
+                    "where a killed run stopped (or a run in progress committed under checkpoints/zoo-runs/KEY); "
+                    "`publish` copies a finished run into checkpoints/zoo/.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n  nkf-bench zoo list\n  nkf-bench datagen --preset zoo --out data/zoo\n"
                "  nkf-bench zoo train 'nkf,all,noise=0,n=1000'\n  nkf-bench zoo publish 'nkf,all,noise=0,n=1000'")
@@ -402,6 +403,8 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         config = zoo.train_config(job, args.data, args.threads)
         if not (Path(config.dataset) / "manifest.json").is_file():
             parser.error(f"{config.dataset}: no dataset; build it with `nkf-bench datagen --preset zoo --out {config.dataset}`")
+        if zoo.take_over(args.key, run):
+            print(f"{run}: continuing the run in progress committed in {zoo.IN_PROGRESS / args.key}")
         torch.manual_seed(0)
         model_config = zoo.model_config(job)
 

@@ -42,6 +42,8 @@ from nkf.learned import config_from_dict, config_with_overrides
 from nkf.train import TIMING, TrainConfig, train_seconds
 
 ZOO = CHECKPOINTS / "zoo"
+# runs cut short by the end of a working session, committed so that another machine continues them
+IN_PROGRESS = CHECKPOINTS / "zoo-runs"
 DATASET = "zoo"  # the datagen preset the zoo trains on (data_gen.dataset.PRESETS)
 ENTRY = "entry.json"
 
@@ -152,6 +154,18 @@ def matches(path: Path, job: ModelJob, recipe_only: bool = False) -> bool:
         keys = ("steps", "batch_shapes", "lr", "schedule", "warmup", "ema", "n_volume", "seed")
         same = all(stored.get(k) == wanted[k] for k in keys)
     return same
+
+
+def take_over(key: str, run: Path) -> bool:
+    """Start ``run`` from the committed run in progress of ``key`` (IN_PROGRESS/key) when ``run`` has none yet."""
+    source = IN_PROGRESS / key
+    if (Path(run) / "last.pt").is_file() or not (source / "last.pt").is_file():
+        return False
+    Path(run).mkdir(parents=True, exist_ok=True)
+    for name in ("last.pt", "best.pt", "history.csv", "curves.png"):
+        if (source / name).is_file():
+            shutil.copyfile(source / name, Path(run) / name)
+    return True
 
 
 def entry_path(key: str) -> Path:

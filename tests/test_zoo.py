@@ -128,3 +128,16 @@ def test_learned_methods_default_to_the_zoo_model_where_it_has_one():
         entry = zoo.entry_path(ModelJob(model).key)
         assert default_checkpoint(model) == (entry if entry.is_file() else CHECKPOINTS / f"{model}.pt")
         assert METHODS[model].default_config().checkpoint == str(default_checkpoint(model))
+
+
+def test_a_committed_run_in_progress_is_taken_over_once(tmp_path, monkeypatch):
+    monkeypatch.setattr(zoo, "IN_PROGRESS", tmp_path / "zoo-runs")
+    source = zoo.IN_PROGRESS / CHAIRS
+    source.mkdir(parents=True)
+    (source / "last.pt").write_bytes(b"state")
+    (source / "history.csv").write_text("step\n1\n")
+    run = tmp_path / "runs" / CHAIRS
+    assert zoo.take_over(CHAIRS, run) and (run / "last.pt").read_bytes() == b"state"
+    (run / "last.pt").write_bytes(b"newer")  # the local run moved on: never overwritten
+    assert not zoo.take_over(CHAIRS, run) and (run / "last.pt").read_bytes() == b"newer"
+    assert not zoo.take_over("nkf,all,noise=0,n=1000", tmp_path / "other")  # nothing committed for it
