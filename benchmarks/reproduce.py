@@ -152,7 +152,7 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     if shipped is not None:
         return shipped
     base = finetune_base(job) if preset.finetune_steps else None
-    folder = paths.out / "models" / (job.key + (",finetuned" if base else ""))
+    folder = run_folder(job, preset, paths)
     final = folder / "model.pt"
     if final.is_file():
         return final
@@ -183,13 +183,18 @@ def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dic
         f"{summary.skipped} stored, {summary.failed} failed")
 
 
+def run_folder(job: ModelJob, preset: Preset, paths: Paths) -> Path:
+    """Where this results folder trains ``job`` under the preset's budget (',finetuned' when it starts from its base)."""
+    base = finetune_base(job) if preset.finetune_steps else None
+    return paths.out / "models" / (job.key + (",finetuned" if base else ""))
+
+
 def trained_model(job: ModelJob, preset: Preset, paths: Paths) -> Path | None:
     """The checkpoint of ``job`` if one exists without training: the zoo's, the shipped one, or a finished run here."""
     found = shipped_match(job, preset)
     if found is not None:
         return found
-    base = finetune_base(job) if preset.finetune_steps else None
-    final = paths.out / "models" / (job.key + (",finetuned" if base else "")) / "model.pt"
+    final = run_folder(job, preset, paths) / "model.pt"
     return final if final.is_file() else None
 
 
