@@ -1,13 +1,14 @@
 """The model zoo: one training recipe per model, and the checkpoints it gave for the paper's jobs.
 
 The zoo's jobs are the models the `quick` experiments need (Tables 1-4 and 6, Fig. 9's 1k
-models, the weighted table).  Each is trained from scratch on the ``zoo`` dataset (the
-quick splits with 100 training shapes per category) with its model's :class:`Recipe`:
-several shapes per step, a linear warm-up, a cosine decay and EMA weights, validated on
-52 shapes.  A job that differs from its model's all-category noise-free job only in the inputs it
-sees (noise, partial clouds) or in learned point weights fine-tunes that job's zoo weights with the
-shorter :data:`FINETUNE` recipe (its parent, :func:`parent`); jobs on other categories or on
-scenes train from scratch, so that no weights they start from saw their test categories.
+models and NKF's per-density ones, the weighted table).  Each is trained from scratch on the
+``zoo`` dataset (the quick splits with 100 training shapes per category) with its model's
+:class:`Recipe`: several shapes per step, a linear warm-up, a cosine decay and EMA weights,
+validated on 52 shapes.  A job that differs from its model's all-category noise-free job only
+in the inputs it sees (noise, partial clouds, density) or in learned point weights fine-tunes
+that job's zoo weights with the shorter :data:`FINETUNE` recipe (its parent, :func:`parent`);
+jobs on other categories or on scenes train from scratch, so that no weights they start from
+saw their test categories.
 A finished entry lives in ``checkpoints/zoo/<job key>/``:
 
     model.pt       the weights (EMA) and their configs, as every trainer run writes them
@@ -19,8 +20,9 @@ A finished entry lives in ``checkpoints/zoo/<job key>/``:
 ``nkf-bench zoo publish KEY`` copies a finished run into the zoo; ``nkf-bench zoo list``
 prints every job with its state.  ``reproduce`` uses a zoo entry for its job when the
 entry's meta matches the job, and ``reproduce --retrain`` trains the same recipe from scratch.
-The Table 5 ablation and the per-density Fig. 9 models are not in the zoo: they stay
-shorter, equal-budget runs, and the report labels them so.
+NKF's per-density Fig. 9 models are fine-tunes of NKF-1k at each density, so that the sweep's claim
+compares two converged models.  The Table 5 ablation and the baselines' per-density models are not
+in the zoo: they stay shorter, equal-budget runs, and the report labels them so.
 """
 
 from __future__ import annotations
@@ -81,9 +83,10 @@ FINETUNE: dict[str, Recipe] = {
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
-    """Every job of the zoo by key: what the quick experiments train, less the ablation and per-density models."""
+    """Every job of the zoo by key: what the quick experiments train, less the ablation and the baselines'
+    per-density models (NKF's are in: Fig. 9's claim compares them with NKF-1k, so both must converge)."""
     quick = PRESETS["quick"]
-    per_density = {j.key for j in jobs(experiments(quick, ("fig9",))) if j.n_points != 1000}
+    per_density = {j.key for j in jobs(experiments(quick, ("fig9",))) if j.n_points != 1000 and j.model != "nkf"}
     return {j.key: j for j in jobs(experiments(quick)) if j.tag != ABLATION and j.key not in per_density}
 
 

@@ -17,12 +17,13 @@ SMALL = (("backbone.grid", 8), ("backbone.point_channels", 8), ("backbone.unet_c
          ("backbone.features", 4), ("backbone.groups", 2))
 
 
-def test_the_zoo_holds_every_table_model_but_the_ablation_and_per_density_ones():
+def test_the_zoo_holds_every_table_model_but_the_ablation_and_the_baselines_per_density_ones():
     keys = zoo.zoo_jobs()
     quick = jobs(experiments(PRESETS["quick"]))
     assert "nkf,all,noise=0,n=1000" in keys and "conv_onet,room,noise=0,n=2000,walls=none" in keys
     assert not any(j.tag == ABLATION for j in keys.values())
-    assert not any(j.n_points == 250 for j in keys.values()) and any(j.n_points == 250 for j in quick)
+    sparse = {j.model for j in keys.values() if j.n_points == 250}
+    assert sparse == {"nkf"} and {j.model for j in quick if j.n_points == 250} > sparse
     for key, job in keys.items():  # every recipe gives a valid cosine run validated on 52 shapes
         config = zoo.train_config(job, "data")
         base = zoo.parent(job)  # fine-tunes start from a zoo job on the same categories, never another's
