@@ -105,15 +105,17 @@ def main(argv: list[str] | None = None) -> int:
         torch.manual_seed(0)
         final = train(MODELS["nkf"].build(model_config), "nkf", model_config, config, args.out / name)
         meta = final["meta"]
-        rows.append((name, config.steps, config.batch_shapes, meta["final_val_iou"], meta["convergence"]["converged"]))
+        hours = meta["train_seconds"] * config.threads / 3600
+        rows.append((name, config.steps, config.batch_shapes, hours, meta["final_val_iou"],
+                     meta["convergence"]["converged"]))
         print(f"{name}: validation IoU {meta['final_val_iou']:.4f}", flush=True)
-    base = next((r[3] for r in rows if r[0] == "baseline"), None)
-    print(f"\n{args.hours} CPU hours per variant ({args.threads} threads)\n")
-    print("| variant | steps x shapes | validation IoU (52 shapes) | vs baseline | converged |")
-    print("|---|---|---|---|---|")
-    for name, steps, shapes, iou, converged in rows:
+    base = next((r[4] for r in rows if r[0] == "baseline"), None)
+    print(f"\n{args.hours} CPU hours per variant planned ({args.threads} threads)\n")
+    print("| variant | steps x shapes | CPU h used | validation IoU (52 shapes) | vs baseline | converged |")
+    print("|---|---|---|---|---|---|")
+    for name, steps, shapes, hours, iou, converged in rows:
         delta = "" if base is None or name == "baseline" else f"{iou - base:+.4f}"
-        print(f"| {name} | {steps} x {shapes} | {iou:.4f} | {delta} | {'yes' if converged else 'no'} |")
+        print(f"| {name} | {steps} x {shapes} | {hours:.2f} | {iou:.4f} | {delta} | {'yes' if converged else 'no'} |")
     return 0
 
 

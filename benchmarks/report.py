@@ -507,6 +507,25 @@ def _compute(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str
     return text
 
 
+def _budget(plan: dict[str, Any]) -> str:
+    """Where the run's models came from: the zoo, the legacy shipped files, or trained here (the preset's budget)."""
+    settings, jobs = plan["preset"], plan.get("jobs", {})
+    zoo_jobs = sorted(k for k, v in jobs.items() if v.get("zoo"))
+    shipped = sorted(k for k, v in jobs.items() if v.get("shipped") and not v.get("zoo"))
+    here = sorted(set(jobs) - set(zoo_jobs) - set(shipped))
+    parts = [f"model zoo ({len(zoo_jobs)}): {', '.join(zoo_jobs)}"] if zoo_jobs else []
+    if shipped:
+        parts.append(f"legacy shipped weights ({len(shipped)}): {', '.join(shipped)}")
+    if here:
+        budget = (f"trained here ({len(here)}) with the preset's budget: training steps "
+                  f"{_per_model(settings.get('steps'))}, shapes per step {_per_model(settings.get('batch_shapes'))}, "
+                  f"fine-tuning steps from the all-category model {_per_model(settings.get('finetune_steps'))}")
+        if settings.get("ablation_steps") and any(k.endswith(ABLATION) for k in here):
+            budget += f", Table 5 models {settings['ablation_steps']} steps each"
+        parts.append(budget)
+    return "; ".join(parts) or "no learned models"
+
+
 def _per_model(values: Any) -> str:
     """``{"nkf": 500, "onet": 1500}`` as "NKF (ours) 500, OccNet 1500"."""
     if not isinstance(values, dict):
@@ -533,13 +552,7 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
     missing = "".join(f"<li>{E(m)}</li>" for m in page.missing)
     missing += "".join(f"<li>model not trained yet: {E(k)}</li>" for k in pending)
     missing = missing or "<li>nothing: every section has rows</li>"
-    shipped = sorted(k for k, v in plan.get("jobs", {}).items() if v.get("shipped"))
-    budget = (f"training steps {_per_model(settings.get('steps'))}; shapes per step "
-              f"{_per_model(settings.get('batch_shapes'))}; fine-tuning steps from the all-category model "
-              f"{_per_model(settings.get('finetune_steps'))}; "
-              f"shipped weights used for: {', '.join(shipped) or 'none'}") if settings else "no plan.json"
-    if settings.get("ablation_steps"):
-        budget += f"; Table 5 models {settings['ablation_steps']} steps each"
+    budget = _budget(plan) if settings else "no plan.json"
     return (f"<footer><h3>Provenance</h3><ul><li>preset: {E(str(preset))}</li><li>models: {E(budget)}</li>"
             f"<li>compute: {E(_compute(rows, plan, page))}</li>"
             f"<li>data: {E('; '.join(generator))}</li>"

@@ -99,14 +99,18 @@ def test_footer_names_each_models_budget_and_sums_recorded_compute(tmp_path):
         store.put(_row("table1/noise=0", "nkf", "chair", "s0", 0.9))
     plan = {"preset": {"name": "quick", "steps": {"nkf": 500, "onet": 1500}, "batch_shapes": {"nkf": 1},
                        "finetune_steps": {"nkf": 200}},
-            "jobs": {"nkf,all": {"shipped": False, "train_seconds": 1800.0}}, "needed": {"nkf,all": {}, "ns,x": {}}}
+            "jobs": {"nkf,all": {"shipped": False, "train_seconds": 1800.0},
+                     "nkf,zoo": {"shipped": True, "zoo": True}, "onet,old": {"shipped": True, "zoo": False}},
+            "needed": {"nkf,all": {}, "ns,x": {}}}
     (tmp_path / "plan.json").write_text(json.dumps(plan))
     lines = [{"kind": "train", "what": "nkf,all", "wall_s": 3600.0}, {"kind": "evaluate", "what": "t", "wall_s": 900.0}]
     (tmp_path / "compute.jsonl").write_text("\n".join(json.dumps(x) for x in lines) + '\n{"kind": "tra')
     footer = build_report(tmp_path, tmp_path / "report").read_text()
     footer = footer[footer.index("<footer>"):]
-    assert "training steps NKF (ours) 500, OccNet 1500; shapes per step NKF (ours) 1" in footer
-    assert "&#x27;" not in footer[:footer.index("<h3>Not run")]  # no Python dict repr
+    # each model's source: the zoo, the legacy files, or the preset's budget for the one trained here
+    assert ("model zoo (1): nkf,zoo; legacy shipped weights (1): onet,old; trained here (1) with the preset&#x27;s "
+            "budget: training steps NKF (ours) 500, OccNet 1500, shapes per step NKF (ours) 1") in footer
+    assert "{" not in footer[:footer.index("<h3>Not run")]  # no Python dict repr
     assert "1 models trained here, 0.50 h of optimiser steps" in footer
     assert "training 1.00 h, evaluation 0.25 h" in footer  # the line cut short is skipped
     assert "model not trained yet: ns,x" in footer
