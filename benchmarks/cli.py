@@ -356,13 +356,14 @@ def add_zoo_parser(commands: argparse._SubParsersAction) -> None:
     actions = zoo.add_subparsers(dest="zoo_action", metavar="ACTION", required=True)
     listing = actions.add_parser("list", help="every zoo job: recipe, whether published, converged, CPU hours")
     listing.set_defaults(handler=run_zoo)
-    for name, text in (("train", "train (or resume) one zoo job into RUNS/KEY"),
+    for name, text in (("train", "train (or resume) one zoo job into RUNS/KEY, building its dataset first if missing"),
                        ("publish", "copy the finished run RUNS/KEY into checkpoints/zoo/KEY")):
         action = actions.add_parser(name, help=text)
         action.add_argument("key", help="the job key, as `nkf-bench zoo list` prints it")
         action.add_argument("--runs", type=Path, default=Path("runs/zoo"), help="run folders (default runs/zoo)")
         if name == "train":
-            action.add_argument("--data", type=Path, default=Path("data"), help="where the zoo dataset is (default data)")
+            action.add_argument("--data", type=Path, default=Path("data"),
+                                help="where the zoo datasets are or go: DATA/zoo, DATA/zoo-rooms-nowalls (default data)")
             action.add_argument("--threads", type=int, default=2, help="CPU threads")
         action.set_defaults(handler=run_zoo)
 
@@ -400,9 +401,12 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         base = zoo.parent(job)
         if base is not None and zoo.checkpoint(base) is None:
             parser.error(f"{args.key!r} fine-tunes {base.key!r}, which is not in the zoo yet: train and publish it first")
+        dataset, summary = zoo.build_data(job, args.data)  # what is missing of it; nothing when it is whole
+        if summary.built or summary.failures:
+            print(f"{dataset}: {summary.built} shapes built, {summary.existing} present")
+        if summary.failures:
+            raise ValueError(f"{dataset}: {len(summary.failures)} shapes failed: {summary.failures[0]}")
         config = zoo.train_config(job, args.data, args.threads)
-        if not (Path(config.dataset) / "manifest.json").is_file():
-            parser.error(f"{config.dataset}: no dataset; build it with `nkf-bench datagen --preset zoo --out {config.dataset}`")
         if zoo.take_over(args.key, run):
             print(f"{run}: continuing the run in progress committed in {zoo.IN_PROGRESS / args.key}")
         torch.manual_seed(0)

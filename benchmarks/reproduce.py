@@ -33,7 +33,7 @@ from benchmarks.experiments import ABLATION, ModelJob, Preset, Setting, experime
 from benchmarks.methods import CHECKPOINTS, MODELS
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
-from data_gen.dataset import SplitCounts, build_dataset
+from data_gen.dataset import build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
 from nkf.train import TrainConfig, train, train_seconds
@@ -82,9 +82,7 @@ def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> N
     if summary.failures:
         raise RuntimeError(f"{paths.objects}: {len(summary.failures)} shapes failed: {summary.failures[0]}")
     if need_nowalls:
-        rooms = dataclasses.replace(config, categories=(), objects=SplitCounts(), walls="none",
-                                    rooms=SplitCounts(config.rooms.train, config.rooms.val, 0))
-        summary = build_dataset(paths.nowalls, rooms)
+        summary = build_dataset(paths.nowalls, wall_free_rooms(config))
         log(f"data {paths.nowalls}: {summary.built} built, {summary.existing} present")
         if summary.failures:
             raise RuntimeError(f"{paths.nowalls}: {len(summary.failures)} rooms failed: {summary.failures[0]}")
@@ -118,12 +116,7 @@ def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
 
 def zoo_data(job: ModelJob, paths: Paths, log: Log) -> None:
     """Build (or finish) the zoo dataset ``job`` trains on, for ``--retrain``."""
-    target = zoo.dataset_of(job, paths.objects.parent)
-    config = DATA_PRESETS[zoo.DATASET]
-    if job.walls == "none":
-        config = dataclasses.replace(config, categories=(), objects=SplitCounts(), walls="none",
-                                     rooms=SplitCounts(config.rooms.train, config.rooms.val, 0))
-    summary = build_dataset(target, config)
+    target, summary = zoo.build_data(job, paths.objects.parent)
     log(f"data {target}: {summary.built} built, {summary.existing} present")
     if summary.failures:
         raise RuntimeError(f"{target}: {len(summary.failures)} shapes failed: {summary.failures[0]}")

@@ -39,6 +39,8 @@ import torch
 
 from benchmarks.experiments import ABLATION, PRESETS, ModelJob, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
+from data_gen.dataset import PRESETS as DATA_PRESETS
+from data_gen.dataset import BuildSummary, build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, write_text_atomic
 from nkf.learned import config_from_dict, config_with_overrides
 from nkf.train import TIMING, TrainConfig, train_seconds
@@ -112,6 +114,12 @@ def recipe(job: ModelJob) -> Recipe:
 def dataset_of(job: ModelJob, data: Path) -> Path:
     """The zoo dataset a job trains on (wall-free scene models: the rooms rebuilt without walls)."""
     return Path(data) / (f"{DATASET}-rooms-nowalls" if job.walls == "none" else DATASET)
+
+
+def build_data(job: ModelJob, data: Path) -> tuple[Path, BuildSummary]:
+    """Build (or finish) the zoo dataset ``job`` trains on under ``data``; returns its path and what was built."""
+    target, config = dataset_of(job, data), DATA_PRESETS[DATASET]
+    return target, build_dataset(target, wall_free_rooms(config) if job.walls == "none" else config)
 
 
 def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None = None) -> TrainConfig:

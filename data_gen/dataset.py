@@ -330,6 +330,12 @@ def with_overrides(base: DatasetConfig, **changes: Any) -> DatasetConfig:
     return replace(base, **{k: v for k, v in changes.items() if v is not None})
 
 
+def wall_free_rooms(config: DatasetConfig) -> DatasetConfig:
+    """``config``'s training and validation rooms rebuilt without walls (what wall-free scene models train on)."""
+    return replace(config, categories=(), objects=SplitCounts(), walls="none",
+                   rooms=SplitCounts(config.rooms.train, config.rooms.val, 0))
+
+
 def listed_shapes(dataset: Path, split: str, categories: Sequence[str] | None = None) -> list[tuple[str, str]]:
     """(category, shape id) of every shape in ``<category>/<split>.lst``, in a stable order.
 

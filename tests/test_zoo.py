@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import pytest
 import torch
@@ -9,6 +10,7 @@ import torch
 from benchmarks import reproduce, zoo
 from benchmarks.experiments import ABLATION, PRESETS, experiments, jobs
 from benchmarks.methods import MODELS
+from data_gen.dataset import PRESETS as DATA_PRESETS
 from nkf.backbone import BackboneConfig
 from nkf.train import train
 
@@ -142,3 +144,17 @@ def test_a_committed_run_in_progress_is_taken_over_once(tmp_path, monkeypatch):
     (run / "last.pt").write_bytes(b"newer")  # the local run moved on: never overwritten
     assert not zoo.take_over(CHAIRS, run) and (run / "last.pt").read_bytes() == b"newer"
     assert not zoo.take_over("nkf,all,noise=0,n=1000", tmp_path / "other")  # nothing committed for it
+
+
+def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
+    # object jobs get the zoo preset in DATA/zoo; wall-free scene jobs its train/val rooms rebuilt without walls
+    built = []
+    monkeypatch.setattr(zoo, "build_dataset", lambda target, config: built.append((target, config)))
+    jobs_ = zoo.zoo_jobs()
+    zoo.build_data(jobs_["nkf,all,noise=0,n=1000"], Path("d"))
+    zoo.build_data(jobs_["nkf,room,noise=0,n=2000,walls=none"], Path("d"))
+    (objects, full), (rooms, bare) = built
+    assert objects == Path("d/zoo") and full == DATA_PRESETS["zoo"]
+    assert rooms == Path("d/zoo-rooms-nowalls") and bare.walls == "none" and bare.categories == ()
+    assert (bare.rooms.train, bare.rooms.val, bare.rooms.test, bare.objects.train) == (48, 4, 0, 0)
+    assert bare.identity() != full.identity()  # its rooms are other shapes, so it is another dataset
