@@ -7,9 +7,11 @@ the feature width (16 -> 32), the U-Net depth (3 -> 4 levels), the supervision p
 (4000 -> 8000) or the shapes per step (4 -> 8).  Every run gets the same CPU hours: the script
 times a few steps of each variant first, then sets its step count to fill the budget, so a
 costlier variant takes fewer steps; the schedule (warm-up 10 %, cosine, EMA) scales with it.
-The plan (steps per variant) is written once to ``runs/study/plan.json``, so a rerun after a
-kill resumes each run where it stopped.  Prints a markdown table of validation IoU (52 shapes)
-per variant against the baseline.
+The plan (steps per variant) and each finished variant's result (validation IoU, its curve, CPU
+hours, convergence) go to ``checkpoints/factor_study.json``, which is committed: a rerun, on this
+machine or another, trains only the variants without a result, resuming those whose run folder
+(``runs/study/<variant>``) is there.  Prints a markdown table of validation IoU (52 shapes) per
+variant against the baseline.
 """
 
 from __future__ import annotations
@@ -27,9 +29,10 @@ from benchmarks import zoo
 from benchmarks.methods import MODELS
 from data_gen.files import dumps_json, write_text_atomic
 from nkf.learned import config_with_overrides
-from nkf.train import ShapeCache, draw_batch, loss_of, shape_names, train
+from nkf.train import ShapeCache, draw_batch, loss_of, read_history, shape_names, train
 
 JOB = "nkf,all,noise=0,n=1000"
+STUDY = Path(__file__).resolve().parents[1] / "checkpoints" / "factor_study.json"
 # name -> (model config overrides, training config changes)
 VARIANTS: dict[str, tuple[dict, dict]] = {
     "baseline": ({}, {}),
@@ -75,47 +78,70 @@ def seconds_per_step(name: str, data: Path, threads: int, steps: int = 4) -> flo
     return float(np.median(times[1:]))  # the first step pays for loading shapes
 
 
+def run_variant(name: str, data: Path, threads: int, steps: int, out: Path) -> dict:
+    """Train (or resume, or just read back) one variant; what the study file keeps of it."""
+    model_config, config = variant_configs(name, data, threads, steps)
+    torch.manual_seed(0)
+    final = train(MODELS["nkf"].build(model_config), "nkf", model_config, config, out / name)
+    meta = final["meta"]
+    curve = [(int(r["step"]), round(float(r["val_iou"]), 4)) for r in read_history(out / name / "history.csv")
+             if r.get("val_iou", "").strip()]
+    return {"batch_shapes": config.batch_shapes, "val_iou": round(meta["final_val_iou"], 4), "curve": curve,
+            "cpu_hours": round(meta["train_seconds"] * threads / 3600, 3),
+            "converged": bool(meta["convergence"]["converged"])}
+
+
+def table(study: dict, names: list[str]) -> str:
+    """Markdown: each variant's budget, validation IoU and its difference from the baseline."""
+    done = {n: study["variants"][n] for n in names if "val_iou" in study["variants"].get(n, {})}
+    base = done.get("baseline", {}).get("val_iou")
+    lines = [f"{study['hours']} CPU hours per variant, planned from a timing of 4 steps ({study['threads']} threads)",
+             "", "| variant | steps x shapes | s/step (timed) | CPU h of steps | validation IoU (52 shapes) "
+             "| vs baseline | converged |", "|---|---|---|---|---|---|---|"]
+    for name, v in done.items():
+        delta = "" if base is None or name == "baseline" else f"{v['val_iou'] - base:+.4f}"
+        lines.append(f"| {name} | {v['steps']} x {v['batch_shapes']} | {v['seconds_per_step']:.2f} | {v['cpu_hours']:.2f} "
+                     f"| {v['val_iou']:.4f} | {delta} | {'yes' if v['converged'] else 'no'} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--hours", type=float, default=0.5, help="CPU hours per variant (threads x wall time)")
     parser.add_argument("--only", help="comma-separated variants (default: all)")
     parser.add_argument("--data", type=Path, default=Path("data"), help="where data/zoo is")
-    parser.add_argument("--out", type=Path, default=Path("runs/study"))
+    parser.add_argument("--out", type=Path, default=Path("runs/study"), help="the variants' run folders")
+    parser.add_argument("--study", type=Path, default=STUDY, help=f"plan and results (default {STUDY})")
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args(argv)
     names = [n for n in (args.only.split(",") if args.only else VARIANTS) if n]
     unknown = sorted(set(names) - set(VARIANTS))
     if unknown:
         parser.error(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}")
-    plan_path = args.out / "plan.json"
-    plan = json.loads(plan_path.read_text()) if plan_path.is_file() else {"hours": args.hours, "variants": {}}
-    if plan["hours"] != args.hours:
-        parser.error(f"{plan_path}: planned for {plan['hours']} CPU hours; use another --out")
+    study = (json.loads(args.study.read_text()) if args.study.is_file()
+             else {"hours": args.hours, "threads": args.threads, "variants": {}})
+    if (study["hours"], study["threads"]) != (args.hours, args.threads):
+        parser.error(f"{args.study}: planned for {study['hours']} CPU hours on {study['threads']} threads; "
+                     "use another --study")
+
+    def save():
+        args.study.parent.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(args.study, dumps_json(study))
+
     for name in names:
-        if name not in plan["variants"]:
+        if name not in study["variants"]:
             per_step = seconds_per_step(name, args.data, args.threads)
             steps = max(8, int(args.hours * 3600 / args.threads / per_step))
-            plan["variants"][name] = {"seconds_per_step": round(per_step, 3), "steps": steps}
-            args.out.mkdir(parents=True, exist_ok=True)
-            write_text_atomic(plan_path, dumps_json(plan))
+            study["variants"][name] = {"seconds_per_step": round(per_step, 3), "steps": steps}
+            save()
             print(f"{name}: {per_step:.2f} s/step -> {steps} steps", flush=True)
-    rows = []
     for name in names:
-        model_config, config = variant_configs(name, args.data, args.threads, plan["variants"][name]["steps"])
-        torch.manual_seed(0)
-        final = train(MODELS["nkf"].build(model_config), "nkf", model_config, config, args.out / name)
-        meta = final["meta"]
-        hours = meta["train_seconds"] * config.threads / 3600
-        rows.append((name, config.steps, config.batch_shapes, hours, meta["final_val_iou"],
-                     meta["convergence"]["converged"]))
-        print(f"{name}: validation IoU {meta['final_val_iou']:.4f}", flush=True)
-    base = next((r[4] for r in rows if r[0] == "baseline"), None)
-    print(f"\n{args.hours} CPU hours per variant planned ({args.threads} threads)\n")
-    print("| variant | steps x shapes | CPU h used | validation IoU (52 shapes) | vs baseline | converged |")
-    print("|---|---|---|---|---|---|")
-    for name, steps, shapes, hours, iou, converged in rows:
-        delta = "" if base is None or name == "baseline" else f"{iou - base:+.4f}"
-        print(f"| {name} | {steps} x {shapes} | {hours:.2f} | {iou:.4f} | {delta} | {'yes' if converged else 'no'} |")
+        variant = study["variants"][name]
+        if "val_iou" not in variant:
+            variant.update(run_variant(name, args.data, args.threads, variant["steps"], args.out))
+            save()
+            print(f"{name}: validation IoU {variant['val_iou']:.4f}", flush=True)
+    print("\n" + table(study, [n for n in VARIANTS if n in study["variants"]]))
     return 0
 
 

@@ -158,3 +158,15 @@ def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
     assert rooms == Path("d/zoo-rooms-nowalls") and bare.walls == "none" and bare.categories == ()
     assert (bare.rooms.train, bare.rooms.val, bare.rooms.test, bare.objects.train) == (48, 4, 0, 0)
     assert bare.identity() != full.identity()  # its rooms are other shapes, so it is another dataset
+
+
+def test_factor_study_table_compares_each_finished_variant_with_the_baseline():
+    from benchmarks.factor_study import table
+
+    done = {"batch_shapes": 4, "seconds_per_step": 2.0, "cpu_hours": 0.5, "converged": False}
+    study = {"hours": 0.5, "threads": 2, "variants": {
+        "baseline": {**done, "steps": 450, "val_iou": 0.93}, "grid48": {**done, "steps": 300, "val_iou": 0.9335},
+        "width32": {"seconds_per_step": 1.9, "steps": 470}}}  # planned, not run: left out
+    lines = table(study, ["baseline", "grid48", "width32"]).splitlines()
+    assert lines[-2].startswith("| baseline | 450 x 4 | 2.00 | 0.50 | 0.9300 |  |")
+    assert lines[-1] == "| grid48 | 300 x 4 | 2.00 | 0.50 | 0.9335 | +0.0035 | no |"
