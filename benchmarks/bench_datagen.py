@@ -23,10 +23,8 @@ from data_gen.dataset import DatasetConfig, SplitCounts, build_dataset
 def _rate(config: DatasetConfig, workers: int) -> tuple[int, float]:
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        summary = build_dataset(Path(tmp) / "bench", config, workers=workers)
+        summary = build_dataset(Path(tmp) / "bench", config, workers=workers).check()
         seconds = time.perf_counter() - start
-    if summary.failures:
-        raise RuntimeError(f"{len(summary.failures)} shapes failed: {summary.failures[0]}")
     return summary.built, seconds
 
 

@@ -401,11 +401,9 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         base = zoo.parent(job)
         if base is not None and zoo.checkpoint(base) is None:
             parser.error(f"{args.key!r} fine-tunes {base.key!r}, which is not in the zoo yet: train and publish it first")
-        dataset, summary = zoo.build_data(job, args.data)  # what is missing of it; nothing when it is whole
-        if summary.built or summary.failures:
-            print(f"{dataset}: {summary.built} shapes built, {summary.existing} present")
-        if summary.failures:
-            raise ValueError(f"{dataset}: {len(summary.failures)} shapes failed: {summary.failures[0]}")
+        summary = zoo.build_data(job, args.data)  # what is missing of it; nothing when it is whole
+        if summary.built:
+            print(f"{summary.out}: {summary.built} shapes built, {summary.existing} present")
         config = zoo.train_config(job, args.data, args.threads)
         if zoo.take_over(args.key, run):
             print(f"{run}: continuing the run in progress committed in {zoo.IN_PROGRESS / args.key}")
@@ -416,7 +414,7 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             return tqdm(steps, total=total, initial=start, desc=args.key, unit="step", disable=args.no_progress)
 
         final = train(MODELS[job.model].build(model_config), job.model, model_config, config, run, progress)
-    except (FileNotFoundError, ValueError) as exc:
+    except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2
     print(f"{run / 'model.pt'}: validation IoU {final['meta']['val_iou']}, convergence {final['meta']['convergence']}")

@@ -77,15 +77,11 @@ def checkpoint_summary(path: Path) -> dict[str, Any]:
 def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> None:
     """Build (or finish) the datasets the preset needs."""
     config = preset.data_config or DATA_PRESETS[preset.dataset]
-    summary = build_dataset(paths.objects, config)
+    summary = build_dataset(paths.objects, config).check()
     log(f"data {paths.objects}: {summary.built} built, {summary.existing} present")
-    if summary.failures:
-        raise RuntimeError(f"{paths.objects}: {len(summary.failures)} shapes failed: {summary.failures[0]}")
     if need_nowalls:
-        summary = build_dataset(paths.nowalls, wall_free_rooms(config))
+        summary = build_dataset(paths.nowalls, wall_free_rooms(config)).check()
         log(f"data {paths.nowalls}: {summary.built} built, {summary.existing} present")
-        if summary.failures:
-            raise RuntimeError(f"{paths.nowalls}: {len(summary.failures)} rooms failed: {summary.failures[0]}")
 
 
 def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init: Path | None = None) -> TrainConfig:
@@ -116,10 +112,8 @@ def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
 
 def zoo_data(job: ModelJob, paths: Paths, log: Log) -> None:
     """Build (or finish) the zoo dataset ``job`` trains on, for ``--retrain``."""
-    target, summary = zoo.build_data(job, paths.objects.parent)
-    log(f"data {target}: {summary.built} built, {summary.existing} present")
-    if summary.failures:
-        raise RuntimeError(f"{target}: {len(summary.failures)} shapes failed: {summary.failures[0]}")
+    summary = zoo.build_data(job, paths.objects.parent)
+    log(f"data {summary.out}: {summary.built} built, {summary.existing} present")
 
 
 def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log: Log, retrain: bool = False) -> Path:

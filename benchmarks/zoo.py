@@ -116,10 +116,13 @@ def dataset_of(job: ModelJob, data: Path) -> Path:
     return Path(data) / (f"{DATASET}-rooms-nowalls" if job.walls == "none" else DATASET)
 
 
-def build_data(job: ModelJob, data: Path) -> tuple[Path, BuildSummary]:
-    """Build (or finish) the zoo dataset ``job`` trains on under ``data``; returns its path and what was built."""
+def build_data(job: ModelJob, data: Path) -> BuildSummary:
+    """Build (or finish) the zoo dataset ``job`` trains on under ``data``; what was built (``out``: its path).
+
+    Raises RuntimeError if a shape failed to build.
+    """
     target, config = dataset_of(job, data), DATA_PRESETS[DATASET]
-    return target, build_dataset(target, wall_free_rooms(config) if job.walls == "none" else config)
+    return build_dataset(target, wall_free_rooms(config) if job.walls == "none" else config).check()
 
 
 def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None = None) -> TrainConfig:

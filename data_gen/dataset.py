@@ -137,6 +137,12 @@ class BuildSummary:
     failures: list[str] = field(default_factory=list)
     seconds: float = 0.0
 
+    def check(self) -> "BuildSummary":
+        """This summary, or a RuntimeError naming the dataset and its first failure if any shape failed."""
+        if self.failures:
+            raise RuntimeError(f"{self.out}: {len(self.failures)} shapes failed: {self.failures[0]}")
+        return self
+
 
 def shape_seed(seed: int, category: str, split: str, index: int) -> np.random.SeedSequence:
     """The seed sequence of one shape: stable across runs, processes and Python versions."""

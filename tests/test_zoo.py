@@ -10,7 +10,7 @@ import torch
 from benchmarks import reproduce, zoo
 from benchmarks.experiments import ABLATION, PRESETS, experiments, jobs
 from benchmarks.methods import MODELS
-from data_gen.dataset import PRESETS as DATA_PRESETS
+from data_gen.dataset import PRESETS as DATA_PRESETS, BuildSummary
 from nkf.backbone import BackboneConfig
 from nkf.train import train
 
@@ -149,11 +149,17 @@ def test_a_committed_run_in_progress_is_taken_over_once(tmp_path, monkeypatch):
 def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
     # object jobs get the zoo preset in DATA/zoo; wall-free scene jobs its train/val rooms rebuilt without walls
     built = []
-    monkeypatch.setattr(zoo, "build_dataset", lambda target, config: built.append((target, config)))
+    def build(target, config):
+        built.append((target, config))
+        return BuildSummary(target, failures=["chair/train_00003: generator failed"] if len(built) == 3 else [])
+
+    monkeypatch.setattr(zoo, "build_dataset", build)
     jobs_ = zoo.zoo_jobs()
-    zoo.build_data(jobs_["nkf,all,noise=0,n=1000"], Path("d"))
+    assert zoo.build_data(jobs_["nkf,all,noise=0,n=1000"], Path("d")).out == Path("d/zoo")
     zoo.build_data(jobs_["nkf,room,noise=0,n=2000,walls=none"], Path("d"))
-    (objects, full), (rooms, bare) = built
+    with pytest.raises(RuntimeError, match=r"d/zoo: 1 shapes failed: chair/train_00003"):  # a failed shape stops it
+        zoo.build_data(jobs_["nkf,all,noise=0,n=1000"], Path("d"))
+    (objects, full), (rooms, bare), _ = built
     assert objects == Path("d/zoo") and full == DATA_PRESETS["zoo"]
     assert rooms == Path("d/zoo-rooms-nowalls") and bare.walls == "none" and bare.categories == ()
     assert (bare.rooms.train, bare.rooms.val, bare.rooms.test, bare.objects.train) == (48, 4, 0, 0)
