@@ -43,7 +43,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import BuildSummary, build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, write_text_atomic
 from nkf.learned import config_from_dict, config_with_overrides
-from nkf.train import TIMING, TrainConfig, train_seconds
+from nkf.train import TIMING, TrainConfig, read_history, train_seconds
 
 ZOO = CHECKPOINTS / "zoo"
 # runs cut short by the end of a working session, committed so that another machine continues them
@@ -180,6 +180,22 @@ def take_over(key: str, run: Path) -> bool:
         if (source / name).is_file():
             shutil.copyfile(source / name, Path(run) / name)
     return True
+
+
+def in_progress(key: str) -> dict[str, Any] | None:
+    """How far the committed run in progress of ``key`` (IN_PROGRESS/key) got, from its history.csv.
+
+    Returns {"step": its last step, "val_step", "val_iou": its last validation (None before the first)},
+    or None when no run of ``key`` is committed.
+    """
+    history = IN_PROGRESS / key / "history.csv"
+    if not history.is_file():
+        return None
+    rows = read_history(history)
+    validated = [r for r in rows if r.get("val_iou")]
+    last = validated[-1] if validated else None
+    return {"step": int(rows[-1]["step"]) if rows else 0, "val_step": None if last is None else int(last["step"]),
+            "val_iou": None if last is None else float(last["val_iou"])}
 
 
 def entry_path(key: str) -> Path:

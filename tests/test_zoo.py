@@ -146,6 +146,16 @@ def test_a_committed_run_in_progress_is_taken_over_once(tmp_path, monkeypatch):
     assert not zoo.take_over("nkf,all,noise=0,n=1000", tmp_path / "other")  # nothing committed for it
 
 
+def test_zoo_list_reads_a_committed_runs_last_step_and_last_validation(tmp_path, monkeypatch):
+    monkeypatch.setattr(zoo, "IN_PROGRESS", tmp_path / "zoo-runs")
+    assert zoo.in_progress(CHAIRS) is None
+    (zoo.IN_PROGRESS / CHAIRS).mkdir(parents=True)
+    (zoo.IN_PROGRESS / CHAIRS / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n2,0.4,0.25\n3,0.3,\n")
+    assert zoo.in_progress(CHAIRS) == {"step": 3, "val_step": 2, "val_iou": 0.25}
+    (zoo.IN_PROGRESS / CHAIRS / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n")
+    assert zoo.in_progress(CHAIRS) == {"step": 1, "val_step": None, "val_iou": None}
+
+
 def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
     # object jobs get the zoo preset in DATA/zoo; wall-free scene jobs its train/val rooms rebuilt without walls
     built = []
