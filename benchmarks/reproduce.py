@@ -5,7 +5,8 @@ Layout under ``out`` (default ``results/<preset>``):
     results.sqlite        every evaluated row (the runner skips rows already stored)
     meshes/               predicted meshes, by experiment / method / category
     models/<job key>/     trained models (``model.pt`` when finished, ``last.pt`` while training)
-    plan.json             the experiments, jobs and checkpoints of the last call
+    plan.json             the experiments, jobs and checkpoints of every call into ``out`` with
+                          the same preset and data (each call re-resolves the jobs it needs)
     compute.jsonl         wall-clock seconds of every training and evaluation this folder has seen
     report/               the HTML report (``nkf-bench report``)
 
@@ -31,6 +32,7 @@ from benchmarks import zoo
 from benchmarks.zoo import model_config
 from benchmarks.experiments import ABLATION, ModelJob, Preset, Setting, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
+from benchmarks.report import read_plan
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import build_dataset, wall_free_rooms
@@ -185,6 +187,24 @@ def trained_model(job: ModelJob, preset: Preset, paths: Paths) -> Path | None:
     return final if final.is_file() else None
 
 
+def carry_over(previous: dict[str, Any], plan: dict[str, Any]) -> dict[str, Any]:
+    """``plan`` (a call's fresh plan, no jobs resolved yet) with what an earlier call into the same folder recorded.
+
+    The rows of earlier calls stay in results.sqlite, so the report needs their models' provenance and
+    convergence too: their experiments, needs, resolved jobs and untrained jobs are kept, except the jobs
+    ``plan`` needs, which this call resolves again. A previous plan of another preset or data is dropped.
+    """
+    # compared as JSON reads them back: the preset's tuples are lists there
+    if not previous or any(json.loads(dumps_json(plan[k])) != previous.get(k) for k in ("preset", "data")):
+        return plan
+    needed = plan["needed"]
+    return {**plan, "experiments": [*(e for e in previous["experiments"] if e not in plan["experiments"]),
+                                    *plan["experiments"]],
+            "needed": {**previous.get("needed", {}), **needed},
+            "jobs": {k: v for k, v in previous.get("jobs", {}).items() if k not in needed},
+            "untrained": [k for k in previous.get("untrained", []) if k not in needed]}
+
+
 def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
               log: Log = print, retrain: bool = False, trained_only: bool = False) -> dict[str, Any]:
     """Data, models and rows for the experiments ``names`` (default all); returns the plan written.
@@ -206,6 +226,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
     plan = {"preset": dataclasses.asdict(preset), "experiments": [e.name for e in exps],
             "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {},
             "needed": plan_jobs, "untrained": []}
+    plan = carry_over(read_plan(paths.out / "plan.json"), plan)
 
     def write_plan() -> None:
         write_text_atomic(paths.out / "plan.json", dumps_json(plan))

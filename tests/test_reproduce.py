@@ -10,7 +10,7 @@ import pytest
 from benchmarks.browser import find_chromium, open_page
 from benchmarks import zoo
 from benchmarks.experiments import PRESETS, ModelJob, experiments, jobs
-from benchmarks.reproduce import Paths, reproduce, shipped_match, train_config
+from benchmarks.reproduce import Paths, carry_over, reproduce, shipped_match, train_config
 from benchmarks.report import build_report
 from data_gen.dataset import DatasetConfig, SplitCounts
 from data_gen.shapefiles import SampleConfig
@@ -50,6 +50,30 @@ def test_shipped_weights_stand_in_only_for_their_own_job():
     assert not any(shipped_match(j, PRESETS["full"]) for j in jobs(exps))
     # the ablation trains its own noise-free d=16 model, with the ablation's budget
     assert "nkf,all,noise=0,n=1000,ablation" in {j.key for j in jobs(exps)} - set(matched)
+
+
+def test_a_later_call_into_the_same_folder_keeps_the_earlier_calls_models():
+    # table1 then table3 into one folder: table1's rows stay in results.sqlite, so must its models' convergence
+    def fresh(names, data="data/quick"):
+        return json.loads(json.dumps({"preset": {"name": "quick", "densities": [250, 1000]}, "experiments": names,
+                                      "data": {"objects": data}, "jobs": {},
+                                      "needed": {k: {} for k in names}, "untrained": []}))
+
+    first = fresh(["table1", "weighted"])
+    first["needed"] = {"nkf,all": {}, "onet,all": {}, "nkf,weighted": {}}
+    first["jobs"] = {"nkf,all": {"converged": True}, "nkf,weighted": {"converged": True}}
+    first["untrained"] = ["onet,all"]
+    second = fresh(["table3", "table1"])
+    second["needed"] = {"nkf,six": {}, "onet,all": {}, "nkf,all": {}}
+    merged = carry_over(first, second)
+    assert merged["experiments"] == ["weighted", "table3", "table1"]
+    assert merged["jobs"] == {"nkf,weighted": {"converged": True}}  # the jobs this call needs are resolved anew
+    assert merged["untrained"] == [] and set(merged["needed"]) == {"nkf,all", "onet,all", "nkf,weighted", "nkf,six"}
+    assert carry_over({}, second) == second
+    assert carry_over(first, fresh(["table3"], data="elsewhere")) == fresh(["table3"], data="elsewhere")
+    other = fresh(["table3"])
+    other["preset"]["densities"] = [1000]
+    assert carry_over(first, other) == other  # another preset: its rows are not this plan's
 
 
 def test_ablation_models_share_one_budget(tmp_path):
