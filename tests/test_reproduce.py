@@ -84,7 +84,7 @@ def test_ablation_models_share_one_budget(tmp_path):
     assert train_config(ModelJob("nkf", categories=("chair",)), quick, paths, 1).steps == quick.steps["nkf"]
 
 
-def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
+def test_reproduce_all_tiny_then_resume_and_report(tmp_path, monkeypatch):
     paths = Paths.of(TINY, tmp_path / "out", tmp_path / "data")
     lines = []
     reproduce(None, TINY, paths, log=lines.append)
@@ -120,6 +120,8 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path):
         assert con.execute("select count(*) from results").fetchone()[0] == count
     assert len((paths.out / "compute.jsonl").read_text().splitlines()) == len(compute)  # nothing new was done
     # --trained-only evaluates what exists (the shipped NKF) and leaves the untrained chairs-only model out
+    # (an empty zoo: the real one may hold a chairs-only entry)
+    monkeypatch.setattr(zoo, "ZOO", tmp_path / "no-zoo")
     only = Paths.of(TINY, tmp_path / "only", tmp_path / "data")
     lines = []
     plan = reproduce(("table6",), TINY, only, log=lines.append, trained_only=True)
