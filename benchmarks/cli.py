@@ -32,6 +32,25 @@ def _parse_overrides(items: list[str], parser: argparse.ArgumentParser) -> dict[
     return out
 
 
+def _resolve_methods(text: str, flag: str, parser: argparse.ArgumentParser) -> list[str]:
+    """The registered names of a comma-separated ``--methods`` value (names, MODULE:FACTORY or FILE.py:FACTORY)."""
+    from benchmarks.methods import METHODS, PluginError, resolve
+
+    items = [m.strip() for m in text.split(",") if m.strip()]
+    if not items:
+        parser.error(f"{flag}: no method given (known: {', '.join(METHODS.names())})")
+    names = []
+    for item in items:
+        try:
+            names.append(resolve(item))
+        except KeyError:
+            parser.error(f"{flag}: unknown method {item!r} (known: {', '.join(METHODS.names())}; "
+                         "or MODULE:FACTORY for your own)")
+        except PluginError as exc:
+            parser.error(f"{flag}: {exc}")
+    return list(dict.fromkeys(names))
+
+
 def add_run_parser(commands: argparse._SubParsersAction) -> None:
     from benchmarks.methods import METHODS
 
@@ -43,13 +62,18 @@ def add_run_parser(commands: argparse._SubParsersAction) -> None:
         epilog="example:\n  nkf-bench run --dataset data/smoke --methods ns,spsr --split test --points 1000",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     run.add_argument("--dataset", type=Path, required=True, help="dataset folder built by `nkf-bench datagen`")
-    run.add_argument("--methods", default="ns,spsr", help=f"comma-separated; known: {', '.join(METHODS.names())}")
+    run.add_argument("--methods", default="ns,spsr",
+                     help=f"comma-separated; known: {', '.join(METHODS.names())}; or MODULE:FACTORY "
+                          "(also path/to/file.py:FACTORY) for a method of your own")
     run.add_argument("--split", default="test", choices=("train", "val", "test"))
     run.add_argument("--categories", help="comma-separated subset (default: every object category; name 'room' for scenes)")
     run.add_argument("--per-category", type=int, metavar="N", help="only the first N cases of each category")
     run.add_argument("--points", type=int, default=1000, help="input points per shape (default 1000)")
     run.add_argument("--noise", type=float, default=0.0, help="Gaussian noise std on positions (default 0)")
     run.add_argument("--partial", action="store_true", help="partial inputs (at most 50%% of the surface)")
+    run.add_argument("--unoriented", action="store_true",
+                     help="give the methods normals estimated from the input points (MeshLab, turned outward) "
+                          "instead of the true ones")
     run.add_argument("--input-seed", type=int, default=0, help="seed of the input derivation (default 0)")
     run.add_argument("--resolution", type=int, default=128, help="extraction grid cells per axis (default 128)")
     run.add_argument("--dense", action="store_true", help="evaluate the whole grid instead of coarse-to-fine")
@@ -161,15 +185,16 @@ def add_reconstruct_parser(commands: argparse._SubParsersAction) -> None:
     from benchmarks.methods import METHODS
 
     rec = commands.add_parser(
-        "reconstruct", help="reconstruct a surface from your own oriented point cloud",
-        description="Read an oriented point cloud (PLY with normals, XYZ+normals text, NPZ, or a mesh to "
+        "reconstruct", help="reconstruct a surface from your own point cloud (normals estimated when it has none)",
+        description="Read a point cloud (PLY, XYZ text or NPZ, with normals or without: then they are estimated; or a mesh to "
                     "sample), normalise it into the unit frame, reconstruct, and write the mesh in the "
                     "input's units and placement.",
         epilog="example:\n  nkf-bench reconstruct scan.ply -o mesh.ply --method nkf --resolution 256",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     rec.add_argument("input", type=Path)
     rec.add_argument("-o", "--out", type=Path, required=True, help="output mesh (.ply, .obj, .off, .stl)")
-    rec.add_argument("--method", default="ns", choices=METHODS.names())
+    rec.add_argument("--method", default="ns",
+                     help=f"{', '.join(METHODS.names())}, or MODULE:FACTORY for your own (default ns)")
     rec.add_argument("--resolution", type=int, default=128, help="grid cells per axis (default 128)")
     rec.add_argument("--checkpoint", help="model checkpoint for learned methods (default: the shipped one)")
     rec.add_argument("--samples", type=int, default=3000, help="points sampled when the input is a mesh (default 3000)")
@@ -189,6 +214,7 @@ def run_reconstruct(args: argparse.Namespace, parser: argparse.ArgumentParser) -
     if out.suffix.lower() not in (".ply", ".obj", ".off", ".stl", ".glb"):
         print(f"nkf-bench: error: {out}: unsupported mesh format {out.suffix!r}", file=sys.stderr)
         return 2
+    args.method = _resolve_methods(args.method, "--method", parser)[0]
     sets = _parse_overrides(args.set, parser)
     if set(sets) - {args.method}:
         parser.error(f"--set names {', '.join(sorted(set(sets) - {args.method}))}, but the method is {args.method}")
@@ -202,6 +228,9 @@ def run_reconstruct(args: argparse.Namespace, parser: argparse.ArgumentParser) -
     if len(result.mesh.faces) == 0:
         print(f"nkf-bench: error: {args.input}: {args.method} produced an empty surface", file=sys.stderr)
         return 1
+    if result.estimated_normals:
+        print(f"nkf-bench: {args.input} has no normals: estimated them from the points (MeshLab, "
+              "turned outward); thin parts may come out wrong", file=sys.stderr)
     write_mesh_atomic(result.mesh, out)
     stages = ", ".join(f"{k} {v:.2f}s" for k, v in result.unit.timings.items())
     print(f"{out}: {len(result.mesh.faces)} faces from {len(points)} points with {args.method} ({stages})")
@@ -212,23 +241,21 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     from tqdm import tqdm
 
     from benchmarks.experiments import Entry
-    from benchmarks.methods import METHODS
+    from benchmarks.methods import PluginError
     from benchmarks.runner import RunConfig, run
     from benchmarks.store import ResultStore
     from benchmarks.tables import category_table
     from data_gen.inputs import InputSpec
     from nkf.extraction import ExtractionConfig
 
-    names = [m.strip() for m in args.methods.split(",") if m.strip()]
-    unknown = [m for m in names if m not in METHODS]
-    if not names or unknown:
-        parser.error(f"unknown methods: {', '.join(unknown) or '(none given)'} (known: {', '.join(METHODS.names())})")
+    names = _resolve_methods(args.methods, "--methods", parser)
     overrides = _parse_overrides(args.set, parser)
     stray = sorted(set(overrides) - set(names))
     if stray:
         parser.error(f"--set names methods that are not run: {', '.join(stray)}")
     try:
-        spec = InputSpec(n_points=args.points, noise=args.noise, partial=args.partial, seed=args.input_seed)
+        spec = InputSpec(n_points=args.points, noise=args.noise, partial=args.partial, seed=args.input_seed,
+                         unoriented=args.unoriented)
         extraction = ExtractionConfig(resolution=args.resolution, coarse_to_fine=not args.dense)
     except ValueError as exc:
         parser.error(str(exc))
@@ -248,13 +275,14 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
 
     try:
         summary = run(config, progress)
-    except (FileNotFoundError, KeyError, InputError) as exc:
+    except (FileNotFoundError, KeyError, InputError, PluginError) as exc:
         print(f"nkf-bench: error: {exc.args[0] if exc.args else exc}", file=sys.stderr)
         return 2
     with ResultStore(args.results) as store:
         rows = [r for r in store.rows(experiment=args.experiment) if r.method in names
                 and r.input.get("n_points") == args.points and r.input.get("noise") == args.noise
                 and r.input.get("partial") == args.partial and r.dataset == str(args.dataset)
+                and r.input.get("unoriented", False) == args.unoriented
                 and r.input.get("resolution") == args.resolution]
     print(category_table(rows))
     print(f"{summary.done} cases run, {summary.skipped} already stored, {summary.failed} failed; "
@@ -285,6 +313,9 @@ def add_reproduce_parser(commands: argparse._SubParsersAction) -> None:
     rep.add_argument("--trained-only", action="store_true",
                      help="train nothing: evaluate the methods whose models exist (zoo, shipped, or finished here) "
                           "and leave the others out of the tables")
+    rep.add_argument("--extra-methods", default="", metavar="METHODS",
+                     help="comma-separated methods to evaluate beside the paper's in every table but the "
+                          "ablation: registered names (entry points of nkf_bench.methods) or MODULE:FACTORY")
     rep.set_defaults(handler=run_reproduce)
 
     report = commands.add_parser("report", help="write the HTML leaderboard of a results folder",
@@ -307,10 +338,11 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
         experiments(preset, names)  # the one place that knows the names; fails before anything is built
     except KeyError as exc:
         parser.error(exc.args[0])
+    extra = tuple(_resolve_methods(args.extra_methods, "--extra-methods", parser)) if args.extra_methods else ()
     paths = Paths.of(preset, args.out, args.data)
     try:
         reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True),
-                  retrain=args.retrain, trained_only=args.trained_only)
+                  retrain=args.retrain, trained_only=args.trained_only, extra_methods=extra)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2

@@ -19,7 +19,7 @@ same jobs and rows and continues where it stopped.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from benchmarks import paper_numbers as paper
@@ -440,6 +440,22 @@ def experiments(preset: Preset, names: tuple[str, ...] | None = None) -> list[Ex
     if "table7" in wanted:
         wanted += ["table1", "table4"]
     return [BUILDERS[n](preset) for n in dict.fromkeys(wanted) if n in BUILDERS]
+
+
+def with_extra_methods(exps: list[Experiment], names: tuple[str, ...]) -> list[Experiment]:
+    """``exps`` with the registered methods ``names`` added to every setting but the ablation's, after the
+    paper's methods. The claims stay as the paper states them: they compare the paper's methods only."""
+    if not names:
+        return exps
+    out = []
+    for exp in exps:
+        if exp.name == "table5":  # the ablation varies NKF itself; other methods have no cell in its grid
+            out.append(exp)
+            continue
+        settings = tuple(replace(s, entries=s.entries + tuple(Entry(n, n) for n in names if n not in s.labels))
+                         for s in exp.settings)
+        out.append(replace(exp, settings=settings))
+    return out
 
 
 def jobs(exps: list[Experiment]) -> list[ModelJob]:

@@ -26,7 +26,7 @@ from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
 from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, Setting,
-                                   experiments)
+                                   experiments, with_extra_methods)
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
@@ -553,7 +553,13 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
     missing += "".join(f"<li>model not trained yet: {E(k)}</li>" for k in pending)
     missing = missing or "<li>nothing: every section has rows</li>"
     budget = _budget(plan) if settings else "no plan.json"
+    outside = {r.provenance["method"]["name"]: r.provenance["method"] for r in rows
+               if r.provenance.get("method", {}).get("version")}  # the project's own methods have no version
+    outside_line = "".join(f"<li>method {E(m)}: {E(o['origin'])}, version {E(o['version'])}, config "
+                           f"{E(', '.join(sorted({r.config_hash for r in rows if r.registered == m})))}</li>"
+                           for m, o in sorted(outside.items()))
     return (f"<footer><h3>Provenance</h3><ul><li>preset: {E(str(preset))}</li><li>models: {E(budget)}</li>"
+            f"{outside_line}"
             f"<li>compute: {E(_compute(rows, plan, page))}</li>"
             f"<li>data: {E('; '.join(generator))}</li>"
             f"<li>code: {E(', '.join(commits))}</li><li>hardware: {E(' | '.join(devices))}</li>"
@@ -574,7 +580,7 @@ CLAIMS_NOTE = (f"Each effect is a class mean over the shapes both sides have, wi
 def experiments_of(plan: dict[str, Any]) -> list[Experiment]:
     """The experiment definitions of the plan's preset (`quick`'s when the rows came without a plan)."""
     preset = PRESETS.get(plan.get("preset", {}).get("name", "quick"), PRESETS["quick"])
-    return experiments(preset)
+    return with_extra_methods(experiments(preset), tuple(plan.get("extra_methods", {})))
 
 
 def convergence_of(exps: Sequence[Experiment], plan: dict[str, Any]) -> dict[Cell, bool | None]:

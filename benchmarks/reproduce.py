@@ -30,8 +30,9 @@ import torch
 
 from benchmarks import zoo
 from benchmarks.zoo import model_config
-from benchmarks.experiments import ABLATION, ModelJob, Preset, Setting, experiments, finetune_base, jobs
-from benchmarks.methods import CHECKPOINTS, MODELS
+from benchmarks.experiments import (ABLATION, ModelJob, Preset, Setting, experiments, finetune_base, jobs,
+                                    with_extra_methods)
+from benchmarks.methods import CHECKPOINTS, MODELS, origin
 from benchmarks.report import read_plan
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
@@ -202,18 +203,22 @@ def carry_over(previous: dict[str, Any], plan: dict[str, Any]) -> dict[str, Any]
                                     *plan["experiments"]],
             "needed": {**previous.get("needed", {}), **needed},
             "jobs": {k: v for k, v in previous.get("jobs", {}).items() if k not in needed},
+            "extra_methods": {**previous.get("extra_methods", {}), **plan.get("extra_methods", {})},
             "untrained": [k for k in previous.get("untrained", []) if k not in needed]}
 
 
 def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
-              log: Log = print, retrain: bool = False, trained_only: bool = False) -> dict[str, Any]:
+              log: Log = print, retrain: bool = False, trained_only: bool = False,
+              extra_methods: tuple[str, ...] = ()) -> dict[str, Any]:
     """Data, models and rows for the experiments ``names`` (default all); returns the plan written.
 
     retrain: train the zoo's jobs from scratch with its recipe (see :func:`ensure_model`).
     trained_only: train nothing; methods whose model is not trained yet are left out of the tables
         (and listed in the plan's ``untrained``).
+    extra_methods: registered methods (e.g. a user's, benchmarks.methods.resolve) evaluated beside the
+        paper's in every setting but the ablation's; the plan keeps them for the report.
     """
-    exps = experiments(preset, names)
+    exps = with_extra_methods(experiments(preset, names), extra_methods)
     needed = jobs(exps)
     plan_jobs = {j.key: {"model": j.model, "overrides": dict(j.overrides), "categories": j.categories,
                          "noise": j.noise, "partial": j.partial, "points": j.n_points, "walls": j.walls}
@@ -225,7 +230,8 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
     checkpoints: dict[str, Path] = {}
     plan = {"preset": dataclasses.asdict(preset), "experiments": [e.name for e in exps],
             "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {},
-            "needed": plan_jobs, "untrained": []}
+            "needed": plan_jobs, "untrained": [],
+            "extra_methods": {n: origin(n) for n in extra_methods}}
     plan = carry_over(read_plan(paths.out / "plan.json"), plan)
 
     def write_plan() -> None:

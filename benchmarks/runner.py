@@ -22,10 +22,12 @@ from benchmarks.reconstruct import write_mesh_atomic
 from benchmarks.store import ResultRow, ResultStore
 from data_gen.dataset import listed_shapes
 from data_gen.files import remove_stale_temporaries
-from data_gen.inputs import InputSpec, shape_input
+from data_gen.inputs import InputSpec, shape_input, spec_key
+from data_gen.meshlab import MeshlabError
+from data_gen.native import NativeCrash
 from data_gen.shapefiles import is_complete, load_shape
 from nkf.extraction import ExtractionConfig
-from nkf.interface import InputError, ReconstructionError
+from nkf.interface import InputError, ReconstructionError, check_reconstruction
 
 METRIC_VERSION = "convonet-1"
 
@@ -126,7 +128,7 @@ def row_key(method: str, cfg_hash: str, checkpoint: str, case: Case, spec: Input
     """Hash of everything that determines a computation (not where it is shown)."""
     # the empty 'experiment' keeps the keys of results stored before experiments moved to a join table
     payload = {"experiment": "", "method": method, "config": cfg_hash, "checkpoint": checkpoint,
-               "case": [case.category, case.shape_id, case.fingerprint], "input": dataclasses.asdict(spec),
+               "case": [case.category, case.shape_id, case.fingerprint], "input": spec_key(spec),
                "extraction": dataclasses.asdict(extraction), "metric_samples": metric_samples,
                "metric_version": METRIC_VERSION}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
@@ -135,11 +137,17 @@ def row_key(method: str, cfg_hash: str, checkpoint: str, case: Case, spec: Input
 def run_case(method, entry: Entry, cfg_hash: str, case: Case, config: RunConfig, key: str) -> ResultRow:
     """Reconstruct and score one case; failures become rows with status 'failed'."""
     shape = load_shape(case.path)
-    cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, config.input)
     gt = GroundTruth(shape.surface_points, shape.surface_normals, shape.uniform_points, shape.uniform_occupancy)
     status, error, timings, mesh_path = "ok", "", {}, ""
     try:
-        recon = method.reconstruct(cloud.points, cloud.normals, config.extraction)
+        start = time.perf_counter()
+        try:
+            cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, config.input)
+        except (MeshlabError, NativeCrash, ValueError) as exc:  # the unoriented mode's normal estimation
+            raise InputError(f"input of {case.name}: {exc}") from None
+        if config.input.unoriented:
+            timings["normals"] = time.perf_counter() - start
+        recon = check_reconstruction(method.reconstruct(cloud.points, cloud.normals, config.extraction), entry.method)
         timings.update(recon.timings)
         if len(recon.mesh.faces) == 0:
             status, error = "failed", "empty mesh (the field has no zero crossing in the box)"
@@ -165,7 +173,8 @@ def run_case(method, entry: Entry, cfg_hash: str, case: Case, config: RunConfig,
         category=case.category, shape_id=case.shape_id,
         input={**dataclasses.asdict(config.input), "resolution": config.extraction.resolution},
         status=status, error=error, metrics=metrics, timings=timings, mesh_path=mesh_path,
-        provenance=provenance(), created=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
+        provenance={**provenance(), "method": method_registry.origin(entry.method)},
+        created=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
 
 
 def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None = None) -> RunSummary:

@@ -7,9 +7,11 @@ partial, seed) always gives the same cloud, so every method sees the same input.
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from data_gen.orientation import estimate_normals
 
 
 @dataclass(frozen=True)
@@ -21,6 +23,8 @@ class InputSpec:
     partial:  keep only a cap of the surface cut along one principal axis (paper §4.2).
     partial_fraction: (min, max) share of the surface the cap covers; at most 0.5.
     seed:     seed of the derivation; combined with the shape's own id by the caller.
+    unoriented: replace the true normals by ones estimated from the input points alone
+              (data_gen.orientation), to measure what a method loses without them.
     """
 
     n_points: int = 1000
@@ -28,6 +32,7 @@ class InputSpec:
     partial: bool = False
     partial_fraction: tuple[float, float] = (0.3, 0.5)
     seed: int = 0
+    unoriented: bool = False
 
     def __post_init__(self) -> None:
         if self.n_points <= 0:
@@ -41,7 +46,8 @@ class InputSpec:
 
 @dataclass(frozen=True)
 class PointCloud:
-    """points: (n, 3) float64; normals: (n, 3) float64 unit vectors (noise-free directions)."""
+    """points: (n, 3) float64; normals: (n, 3) float64 unit vectors (the true, noise-free directions,
+    or estimated ones for an ``unoriented`` spec)."""
 
     points: np.ndarray
     normals: np.ndarray
@@ -85,9 +91,20 @@ def make_input(points: np.ndarray, normals: np.ndarray, spec: InputSpec,
     out_points = points[chosen]
     if spec.noise > 0:
         out_points = out_points + rng.normal(scale=spec.noise, size=out_points.shape)
+    if spec.unoriented:
+        return PointCloud(out_points, estimate_normals(out_points))
     out_normals = normals[chosen]
     out_normals = out_normals / np.linalg.norm(out_normals, axis=1, keepdims=True)
     return PointCloud(out_points, out_normals)
+
+
+def spec_key(spec: InputSpec) -> dict:
+    """What of ``spec`` enters a result's key: every field, less ``unoriented`` while it is False,
+    so that rows stored before the field existed keep their keys."""
+    fields = asdict(spec)
+    if not spec.unoriented:
+        del fields["unoriented"]
+    return fields
 
 
 def shape_input(points: np.ndarray, normals: np.ndarray, shape_key: str, spec: InputSpec) -> PointCloud:

@@ -102,3 +102,24 @@ def quadric_decimation(vertices: np.ndarray, faces: np.ndarray, max_faces: int) 
     return isolated(_decimation_job, np.ascontiguousarray(vertices, dtype=np.float64),
                     np.ascontiguousarray(faces, dtype=np.int32), int(max_faces),
                     what="pymeshlab quadric decimation")
+
+
+def _normals_job(points: np.ndarray, neighbours: int, smoothing: int) -> np.ndarray:
+    import pymeshlab
+
+    meshset = pymeshlab.MeshSet()
+    meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+    try:
+        meshset.compute_normal_for_point_clouds(k=neighbours, smoothiter=smoothing, flipflag=False)
+    except pymeshlab.PyMeshLabException as exc:
+        raise MeshlabError(str(exc)) from None
+    return meshset.current_mesh().vertex_normal_matrix()
+
+
+def point_cloud_normals(points: np.ndarray, neighbours: int = 10, smoothing: int = 0) -> np.ndarray:
+    """Normals (n, 3) of an unoriented cloud ``points`` (n, 3): MeshLab's plane fit over ``neighbours``
+    nearest points, then ``smoothing`` passes of neighbour averaging; their signs are propagated over
+    the neighbour graph, so each connected patch is consistent but its side (in or out) is not known.
+    Raises :class:`MeshlabError` or :class:`data_gen.native.NativeCrash`."""
+    return isolated(_normals_job, np.ascontiguousarray(points, dtype=np.float64), int(neighbours), int(smoothing),
+                    what="pymeshlab point cloud normals")

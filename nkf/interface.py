@@ -42,13 +42,41 @@ class Reconstruction:
 
 
 class Method(Protocol):
-    """A reconstruction method with a typed, frozen config."""
+    """A reconstruction method with a typed config (a dataclass; its fields are what ``--set`` overrides).
+
+    ``reconstruct`` gets the cloud in the unit frame (the shape's bounding box centred at the origin,
+    its longest side 1; the benchmark's box is [-0.55, 0.55]^3): points (n, 3) and unit normals (n, 3),
+    float64, outward, already checked by :func:`validate_cloud`. ``extraction`` says how a method with an
+    implicit field should mesh it (``nkf.extraction.extract_mesh`` does that for any f(points) -> values).
+    It returns a :class:`Reconstruction` in the same frame. It raises :class:`InputError` for an input it
+    cannot take and :class:`ReconstructionError` when it fails on a valid one; the benchmark records
+    either as a failed row and goes on.
+    """
 
     name: str
     config: Any
 
     def reconstruct(self, points: np.ndarray, normals: np.ndarray,
                     extraction: ExtractionConfig) -> Reconstruction: ...
+
+
+def check_reconstruction(result: Any, source: str) -> Reconstruction:
+    """``result`` if it is a Reconstruction with a finite triangle mesh and numeric timings; else
+    :class:`ReconstructionError` naming ``source`` (the method) and what is wrong."""
+    if not isinstance(result, Reconstruction):
+        raise ReconstructionError(f"{source}: reconstruct() returned {type(result).__name__}, not a Reconstruction")
+    mesh = result.mesh
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise ReconstructionError(f"{source}: the reconstruction's mesh is a {type(mesh).__name__}, not a trimesh.Trimesh")
+    if len(mesh.vertices) and not np.isfinite(np.asarray(mesh.vertices)).all():
+        raise ReconstructionError(f"{source}: the mesh has NaN or inf vertices")
+    if result.field is not None and not callable(result.field):
+        raise ReconstructionError(f"{source}: the reconstruction's field is not callable")
+    timings = result.timings if isinstance(result.timings, dict) else {"(not a dict)": None}
+    bad = [k for k, v in timings.items() if not isinstance(v, (int, float)) or isinstance(v, bool)]
+    if bad:
+        raise ReconstructionError(f"{source}: timings must map stage names to seconds (bad: {', '.join(map(str, bad))})")
+    return result
 
 
 MIN_POINTS = 8

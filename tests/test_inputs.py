@@ -60,3 +60,35 @@ def test_bad_specs():
         InputSpec(noise=float("nan"))
     with pytest.raises(ValueError, match="partial_fraction"):
         InputSpec(partial_fraction=(0.3, 0.7))
+
+
+def test_unoriented_inputs_get_estimated_outward_normals():
+    """The `unoriented` mode: MeshLab's normals turned outward by the hull vote; on a ball every one
+    is right, on a box almost every one (its edges and corners are ambiguous), deterministically."""
+    import trimesh
+
+    from data_gen.inputs import InputSpec, make_input, shape_input, spec_key
+    from data_gen.orientation import estimate_normals, orient_outward
+
+    ball = trimesh.creation.icosphere(subdivisions=4)
+    points, faces = trimesh.sample.sample_surface(ball, 5000, seed=0)
+    truth = ball.face_normals[faces]
+    spec = InputSpec(1000, unoriented=True)
+    cloud = shape_input(points, truth, "ball/0", spec)
+    again = shape_input(points, truth, "ball/0", spec)
+    np.testing.assert_array_equal(cloud.normals, again.normals)
+    np.testing.assert_allclose(np.linalg.norm(cloud.normals, axis=1), 1)
+    oriented = make_input(points, truth, InputSpec(1000), np.random.default_rng(0))
+    estimated = make_input(points, truth, spec, np.random.default_rng(0))
+    np.testing.assert_array_equal(estimated.points, oriented.points)  # the same points, other normals
+    cos = (estimated.normals * oriented.normals).sum(axis=1)
+    assert (cos > 0.9).mean() > 0.99
+    # the vote flips a cloud whose normals all point in
+    np.testing.assert_array_equal(orient_outward(estimated.points, -estimated.normals), estimated.normals)
+    box = trimesh.creation.box(extents=(1.0, 0.6, 0.4))
+    points, faces = trimesh.sample.sample_surface(box, 1000, seed=1)
+    assert ((estimate_normals(points) * box.face_normals[faces]).sum(axis=1) > 0.5).mean() > 0.9
+    with pytest.raises(ValueError, match="collinear"):
+        estimate_normals(np.outer(np.linspace(0, 1, 50), [1, 2, 3]))
+    # the key of a default (oriented) spec is the one rows were stored under before the mode existed
+    assert "unoriented" not in spec_key(InputSpec(1000)) and spec_key(spec)["unoriented"] is True

@@ -150,3 +150,31 @@ def test_models_section_labels_sources_budgets_and_plots_validation_against_cpu_
     assert "model zoo" in models and "Table 5 ablation, equal shorter budget" in models
     assert "2000 x 4" in models and "<td>3.00</td>" in models  # 5400 s on 2 threads
     assert models.count("<svg") == 1 and "CPU hours" in models
+
+
+def test_an_outside_method_gets_its_column_and_its_provenance(tmp_path):
+    """`reproduce --extra-methods`: the plan names the method, the table shows it beside the paper's
+    methods (the claims stay the paper's), and the footer says where it came from and its version."""
+    import dataclasses
+    import json
+
+    origin = {"name": "convex-hull", "origin": "toy-methods 0.1.0 (entry point)", "version": "0.1.0"}
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        for method, iou in (("nkf", 0.9), ("ns", 0.8), ("convex-hull", 0.4)):
+            for i, cat in enumerate(("chair", "lamp", "table")):
+                row = _row("table1/noise=0", method, cat, f"s{i}", iou + 0.01 * i)
+                if method == "convex-hull":
+                    row = dataclasses.replace(row, registered="convex-hull", config_hash="h123",
+                                              provenance={**row.provenance, "method": origin})
+                store.put(row)
+    plan = {"preset": {"name": "smoke"}, "extra_methods": {"convex-hull": origin}}
+    (tmp_path / "plan.json").write_text(json.dumps(plan))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    table1 = text[text.index("id='table1'"):]
+    table1 = table1[:table1.index("</section>")]
+    assert "convex-hull" in table1 and "Neural Splines" in table1
+    footer = text[text.index("<footer>"):]
+    assert "method convex-hull: toy-methods 0.1.0 (entry point), version 0.1.0, config h123" in footer
+    # NKF's 'first' claim is about the paper's methods: the outside method does not enter it
+    claims = text[text.index("id='claims'"):]
+    assert "convex-hull" not in claims[:claims.index("</section>")]

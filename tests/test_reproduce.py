@@ -46,7 +46,8 @@ def test_shipped_weights_stand_in_only_for_their_own_job():
             assert path.parent.name == key
         else:
             assert path.name == key.split(",")[0] + ".pt" and key.endswith(",all,noise=0,n=1000")
-    assert not any("n=250" in k for k in matched)
+    # the baselines' per-density jobs have no zoo entry and the legacy files are 1k models: they train
+    assert not any("n=250" in k for k in matched if not k.startswith("nkf,"))
     assert not any(shipped_match(j, PRESETS["full"]) for j in jobs(exps))
     # the ablation trains its own noise-free d=16 model, with the ablation's budget
     assert "nkf,all,noise=0,n=1000,ablation" in {j.key for j in jobs(exps)} - set(matched)

@@ -161,7 +161,7 @@ def test_killed_run_resumes_without_lost_or_duplicated_rows(tmp_path, tiny_datas
 
 def test_run_cli_errors(cli, tmp_path, tiny_dataset):
     r = cli("run", "--dataset", str(tiny_dataset), "--methods", "ns,magic")
-    assert r.returncode == 2 and "unknown methods: magic" in r.stderr
+    assert r.returncode == 2 and "unknown method 'magic'" in r.stderr
     r = cli("run", "--dataset", str(tmp_path / "nope"))
     assert r.returncode == 2 and "no such folder" in r.stderr
     r = cli("run", "--dataset", str(tiny_dataset), "--points", "0")
