@@ -222,8 +222,8 @@ def check_read_cloud(suffix: str, content: bytes) -> str:
         except InputError as exc:
             check_message(exc, str(path))
             return "error"
-    if points.ndim != 2 or points.shape[1] != 3 or normals.shape != points.shape:
-        raise FuzzFailure(f"read_cloud returned shapes {points.shape} / {normals.shape}")
+    if points.ndim != 2 or points.shape[1] != 3 or (normals is not None and normals.shape != points.shape):
+        raise FuzzFailure(f"read_cloud returned shapes {points.shape} / {None if normals is None else normals.shape}")
     return "ok"
 
 
