@@ -244,12 +244,12 @@ def resolve(name: str) -> str:
         METHODS[name]  # KeyError listing the known names
         return name
     target, version = _import_target(name)
-    probe = target if isinstance(target, MethodSpec) else None
-    registered = probe.name if probe else getattr(spec_from(target, "?", name, version).factory(), "name", None)
+    spec = spec_from(target, "", name, version)
+    registered = target.name if isinstance(target, MethodSpec) else getattr(spec.factory(), "name", None)
     if not isinstance(registered, str) or not NAME.fullmatch(registered):
         raise PluginError(f"{name}: the method's name {registered!r} must be letters, digits, '_' or '-', "
                           "starting with a letter")
-    spec = spec_from(target, registered, name, version)
+    spec = dataclasses.replace(spec, name=registered)
     if registered in METHODS:
         if METHODS[registered].origin != name:
             raise PluginError(f"{name}: its method is named {registered!r}, which {METHODS[registered].origin} "
