@@ -7,7 +7,7 @@ BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 DATA   ?= data/smoke
 
-.PHONY: demo test install clean browser
+.PHONY: demo test install clean browser egl
 
 $(STAMP): pyproject.toml constraints.txt $(wildcard nkf/csrc/*.cpp nkf/csrc/*.h)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -20,7 +20,7 @@ install: $(STAMP)
 
 RESULTS ?= results/demo
 
-demo: $(STAMP)
+demo: $(STAMP) egl
 	$(BIN)/nkf-bench datagen --preset smoke --out $(DATA)
 	$(BIN)/nkf-bench datagen preview --data $(DATA) --out $(DATA)/preview.png
 	$(BIN)/nkf-bench --no-progress reproduce all --preset smoke --data $(dir $(DATA)) --out $(RESULTS)
@@ -37,7 +37,18 @@ browser:
 		echo "chromium not found and not root: the browser tests will be skipped"; \
 	fi
 
-test: $(STAMP) browser
+# off-screen OpenGL (EGL + Mesa) for pyvista's pictures and the virtual range scanner; installed with apt
+# when missing and running as root, otherwise pictures fall back to matplotlib and the scan tests are skipped
+egl:
+	@if command -v dpkg >/dev/null && ! dpkg -s libegl1 libegl-mesa0 libgl1-mesa-dri >/dev/null 2>&1; then \
+		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+			apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libegl1 libegl-mesa0 libgl1-mesa-dri; \
+		else \
+			echo "EGL libraries missing and not root: pictures fall back to matplotlib, virtual scans are unavailable"; \
+		fi; \
+	fi
+
+test: $(STAMP) browser egl
 	$(BIN)/python -m pytest -q
 
 clean:

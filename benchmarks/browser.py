@@ -1,30 +1,24 @@
 """Open report pages in headless Chromium, for tests of the HTML reports.
 
-:func:`open_page` loads a local HTML file, lets its scripts run, and returns the
-DOM as it stands afterwards, the JavaScript errors the page produced and,
-optionally, a PNG screenshot.  WebGL works without a GPU through SwiftShader,
-Chromium's software renderer.  Network access is cut off for the page (host
-names do not resolve), so a report that tried to fetch anything would show up
-as an error instead of silently depending on the internet.
+:func:`open_page` loads a local HTML file in the system's Chromium, driven by
+playwright (which downloads no browser of its own), lets its scripts run, and
+returns the DOM as it stands afterwards, the JavaScript errors the page
+produced and, optionally, a PNG screenshot.  WebGL works without a GPU through
+SwiftShader, Chromium's software renderer.  Network access is cut off for the
+page (host names do not resolve), so a report that tried to fetch anything
+would show up as an error instead of silently depending on the internet.
 
-Errors are collected two ways:
-
-* Chromium's log on stderr (``--enable-logging=stderr``) carries every console
-  message, but without its level; uncaught exceptions, unhandled promise
-  rejections, failed resource loads and WebGL errors are recognised by their text.
-* Pages that put :func:`error_hook_script` first in ``<head>`` record uncaught
-  errors, unhandled rejections, failed loads and ``console.error`` calls in
-  ``<html data-console-errors="[...]">``, which the dumped DOM carries.
+Errors come as playwright's typed events: uncaught exceptions (``pageerror``),
+console messages of level error, failed requests, and WebGL errors (which
+Chromium logs as warnings).  Pages that put :func:`error_hook_script` first in
+``<head>`` also record them in ``<html data-console-errors="[...]">``, which
+the returned DOM carries.
 """
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
-import signal
-import subprocess
-import tempfile
 from dataclasses import dataclass, field
 from html.parser import HTMLParser
 from pathlib import Path
@@ -33,20 +27,12 @@ from typing import Sequence
 CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 DEFAULT_TIMEOUT_S = 60.0
 
-BASE_FLAGS = (
-    "--headless",
+FLAGS = (
     "--no-sandbox",
     "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
     "--no-first-run",
-    "--no-default-browser-check",
-    "--disable-extensions",
     "--disable-dev-shm-usage",
-    "--mute-audio",
     "--hide-scrollbars",
-    "--password-store=basic",
     # WebGL on the CPU: ANGLE on SwiftShader; newer Chromium refuses the software
     # fallback unless it is asked for explicitly
     "--use-gl=angle",
@@ -54,18 +40,10 @@ BASE_FLAGS = (
     "--enable-unsafe-swiftshader",
     # reports must work offline: nothing may be fetched from the network
     "--host-resolver-rules=MAP * ~NOTFOUND",
-    "--run-all-compositor-stages-before-draw",
-    "--enable-logging=stderr",
-    "--v=0",
 )
 
-# console messages (from the stderr log) that are errors whatever their level
-_ERROR_TEXT = re.compile(
-    r"^(Uncaught\b|Failed to load resource|Not allowed to load local resource)"
-    r"|GL_INVALID_|WebGL: INVALID_")
-_CONSOLE_LINE = re.compile(
-    r"^\[[^\]\n]*:CONSOLE[^\]\n]*\] \"(?P<message>.*?)\", source: (?P<source>\S*) \((?P<line>\d+)\)$",
-    re.MULTILINE | re.DOTALL)
+# console warnings that are errors whatever their level
+_ERROR_TEXT = re.compile(r"GL_INVALID_|WebGL: INVALID_")
 
 _ERROR_HOOK = r"""(function () {
   var root = document.documentElement;
@@ -167,33 +145,6 @@ def _hook_errors(dom: str) -> list[str]:
     return [str(v) for v in values] if isinstance(values, list) else [str(values)]
 
 
-def _console_lines(stderr: str) -> list[tuple[str, str]]:
-    """(message, "message (source:line)") for every console line in Chromium's log."""
-    out = []
-    for match in _CONSOLE_LINE.finditer(stderr):
-        message = match.group("message")
-        out.append((message, f"{message} ({match.group('source')}:{match.group('line')})"))
-    return out
-
-
-def _run(command: list[str], timeout_s: float) -> subprocess.CompletedProcess:
-    # own process group, so that a hung browser and all its helpers can be ended together
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               stdin=subprocess.DEVNULL, text=True, errors="replace",
-                               start_new_session=True)
-    try:
-        stdout, stderr = process.communicate(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        try:
-            os.killpg(process.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        process.communicate()
-        raise RuntimeError(f"chromium did not finish within {timeout_s:.0f} s and was killed: "
-                           f"{' '.join(command[:1] + command[-1:])}") from None
-    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
-
-
 def _merge(*lists: Sequence[str]) -> list[str]:
     seen, out = set(), []
     for values in lists:
@@ -205,15 +156,14 @@ def _merge(*lists: Sequence[str]) -> list[str]:
 
 
 def open_page(html: Path, screenshot: Path | None = None, width: int = 1400, height: int = 2000,
-              budget_ms: int = 10000, *, chromium: str | None = None,
-              extra_flags: Sequence[str] = (), timeout_s: float = DEFAULT_TIMEOUT_S) -> PageResult:
-    """Load ``html`` in headless Chromium and report what happened.
+              budget_ms: int = 10000, *, chromium: str | None = None, extra_flags: Sequence[str] = (),
+              timeout_s: float = DEFAULT_TIMEOUT_S, wait_for: str | None = None) -> PageResult:
+    """Load ``html`` in headless Chromium (a ``width`` x ``height`` window) and report what happened.
 
-    ``budget_ms`` is the virtual time the page gets before the DOM is dumped (and
-    the screenshot taken); a page that goes idle earlier finishes earlier.  With
-    ``screenshot`` a second run writes a ``width`` x ``height`` PNG there.
-    Raises RuntimeError when no browser is found, when it fails or when it runs
-    longer than ``timeout_s``.
+    After the load event the page gets two animation frames, or, with ``wait_for`` (a JavaScript
+    expression), until that expression is true, for at most ``budget_ms``; then the DOM is read and,
+    with ``screenshot``, a PNG of the window written there.  Raises RuntimeError when no browser or
+    no playwright is found, when the browser fails, or when it runs longer than ``timeout_s``.
     """
     html = Path(html)
     if not html.is_file():
@@ -221,36 +171,52 @@ def open_page(html: Path, screenshot: Path | None = None, width: int = 1400, hei
     binary = chromium or find_chromium()
     if binary is None:
         raise RuntimeError("no chromium found on PATH (tried: " + ", ".join(CANDIDATES) + ")")
-    url = html.resolve().as_uri()
-    common = [*BASE_FLAGS, f"--virtual-time-budget={int(budget_ms)}",
-              f"--window-size={int(width)},{int(height)}", *extra_flags]
+    try:
+        from playwright.sync_api import Error as PlaywrightError
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        raise RuntimeError("playwright is not installed (it comes with the test extra: "
+                           "pip install -e '.[test]')") from None
+    timeout_ms = max(1.0, 1000 * timeout_s)
+    errors: list[str] = []
+    messages: list[str] = []
 
-    def launch(mode: list[str]) -> subprocess.CompletedProcess:
-        profile = tempfile.mkdtemp(prefix="report-chromium-")
-        try:
-            return _run([binary, *common, f"--user-data-dir={profile}", *mode, url], timeout_s)
-        finally:
-            shutil.rmtree(profile, ignore_errors=True)
-
-    dumped = launch(["--dump-dom"])
-    if dumped.returncode != 0 or not dumped.stdout.strip():
-        raise RuntimeError(f"chromium --dump-dom failed (exit {dumped.returncode}):\n"
-                           f"{dumped.stderr[-3000:]}")
-    logs = [dumped.stderr]
+    def on_console(message) -> None:
+        where = message.location or {}
+        line = f"{message.text} ({where.get('url', '')}:{where.get('lineNumber', 0)})"
+        messages.append(f"{message.type}: {line}")
+        if message.type == "error" or (message.type == "warning" and _ERROR_TEXT.search(message.text)):
+            errors.append(line)
 
     shot = None
-    if screenshot is not None:
-        shot = Path(screenshot).resolve()
-        shot.parent.mkdir(parents=True, exist_ok=True)
-        shot.unlink(missing_ok=True)
-        taken = launch([f"--screenshot={shot}"])
-        if taken.returncode != 0 or not shot.is_file():
-            raise RuntimeError(f"chromium --screenshot failed (exit {taken.returncode}):\n"
-                               f"{taken.stderr[-3000:]}")
-        logs.append(taken.stderr)
-
-    lines = [line for log in logs for line in _console_lines(log)]
-    logged_errors = [full for message, full in lines if _ERROR_TEXT.search(message)]
-    errors = _merge(_hook_errors(dumped.stdout), logged_errors)
-    return PageResult(dom=dumped.stdout, console_errors=errors, screenshot=shot,
-                      console_messages=_merge([full for _, full in lines]))
+    try:
+        with sync_playwright() as driver:
+            browser = driver.chromium.launch(executable_path=binary, args=[*FLAGS, *extra_flags],
+                                             timeout=timeout_ms)
+            try:
+                page = browser.new_page(viewport={"width": int(width), "height": int(height)})
+                page.set_default_timeout(timeout_ms)
+                page.on("console", on_console)
+                page.on("pageerror", lambda error: errors.append(f"Uncaught {error}"))
+                page.on("requestfailed",
+                        lambda request: errors.append(f"Failed to load {request.url}: {request.failure}"))
+                page.goto(html.resolve().as_uri(), wait_until="load")
+                if wait_for is not None:
+                    page.wait_for_function(wait_for, timeout=max(1, int(budget_ms)))
+                else:
+                    page.evaluate("() => new Promise(done => requestAnimationFrame(() => "
+                                  "requestAnimationFrame(done)))")
+                dom = page.content()
+                if screenshot is not None:
+                    shot = Path(screenshot).resolve()
+                    shot.parent.mkdir(parents=True, exist_ok=True)
+                    page.screenshot(path=str(shot))
+            finally:
+                browser.close()
+    except PlaywrightError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        if "Timeout" in type(exc).__name__ or "Timeout" in first:
+            raise RuntimeError(f"chromium did not finish within {timeout_s:g} s: {first}") from None
+        raise RuntimeError(f"chromium failed: {first}") from None
+    return PageResult(dom=dom, console_errors=_merge(_hook_errors(dom), errors), screenshot=shot,
+                      console_messages=messages)

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import os
 import sys
 from pathlib import Path
 
 from data_gen import cli as datagen_cli
+from data_gen.scanner import ScanSpec
 
 
 def _parse_value(raw: str):
@@ -74,6 +77,11 @@ def add_run_parser(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--unoriented", action="store_true",
                      help="give the methods normals estimated from the input points (MeshLab, turned outward) "
                           "instead of the true ones")
+    run.add_argument("--scan", type=int, metavar="VIEWS", default=0,
+                     help="draw the points from VIEWS virtual depth scans of each mesh (occlusion, depth noise, "
+                          "normals from the depth images; needs off-screen OpenGL) instead of its surface")
+    run.add_argument("--scan-noise", type=float, default=ScanSpec.depth_noise, metavar="STD",
+                     help=f"depth noise std of the scans at the camera distance (default {ScanSpec.depth_noise:g})")
     run.add_argument("--input-seed", type=int, default=0, help="seed of the input derivation (default 0)")
     run.add_argument("--resolution", type=int, default=128, help="extraction grid cells per axis (default 128)")
     run.add_argument("--dense", action="store_true", help="evaluate the whole grid instead of coarse-to-fine")
@@ -237,6 +245,49 @@ def run_reconstruct(args: argparse.Namespace, parser: argparse.ArgumentParser) -
     return 0
 
 
+def add_render_parser(commands: argparse._SubParsersAction) -> None:
+    render = commands.add_parser(
+        "render", help="draw a mesh file into a PNG (pyvista off-screen, or matplotlib without EGL)",
+        description="Draw a mesh (PLY, OBJ, OFF, STL, GLB) shaded, from an orbit camera that frames all of it. "
+                    "Uses pyvista off-screen through EGL; where EGL is missing it draws with matplotlib and says so.",
+        epilog="example:\n  nkf-bench render mesh.ply -o mesh.png --size 800 --azimuth 45",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    render.add_argument("input", type=Path, help="mesh file")
+    render.add_argument("-o", "--out", type=Path, required=True, help="PNG to write")
+    render.add_argument("--size", type=int, default=600, help="image width and height in pixels (default 600)")
+    render.add_argument("--azimuth", type=float, default=30.0,
+                        help="degrees about +y from the front (+z) towards +x (default 30)")
+    render.add_argument("--elevation", type=float, default=22.0, help="degrees above the xz plane (default 22)")
+    render.set_defaults(handler=run_render)
+
+
+def run_render(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
+    from data_gen.ingest import IngestError, read_mesh
+    from data_gen.render import framing_camera, picture, write_png
+
+    if not 16 <= args.size <= 4096:
+        parser.error(f"--size must be between 16 and 4096 pixels, got {args.size}")
+    if not -89.0 <= args.elevation <= 89.0:
+        parser.error(f"--elevation must be between -89 and 89 degrees, got {args.elevation}")
+    if args.out.suffix.lower() != ".png":
+        parser.error(f"-o {args.out}: the output must be a .png file")
+    if not args.out.parent.is_dir() or not os.access(args.out.parent, os.W_OK) or args.out.is_dir():
+        print(f"nkf-bench: error: {args.out}: cannot write there (missing or read-only folder)", file=sys.stderr)
+        return 2
+    if not args.input.is_file():
+        print(f"nkf-bench: error: {args.input}: no such file", file=sys.stderr)
+        return 2
+    try:
+        mesh, _ = read_mesh(args.input)
+    except IngestError as exc:
+        print(f"nkf-bench: error: {exc}", file=sys.stderr)
+        return 2
+    image, backend = picture(mesh, framing_camera(mesh, args.azimuth, args.elevation), args.size)
+    write_png(image, args.out)
+    print(f"{args.out}: {len(mesh.faces)} faces drawn with {backend}")
+    return 0
+
+
 def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from tqdm import tqdm
 
@@ -254,8 +305,9 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     if stray:
         parser.error(f"--set names methods that are not run: {', '.join(stray)}")
     try:
+        scan = ScanSpec(views=args.scan, depth_noise=args.scan_noise) if args.scan else None
         spec = InputSpec(n_points=args.points, noise=args.noise, partial=args.partial, seed=args.input_seed,
-                         unoriented=args.unoriented)
+                         unoriented=args.unoriented, scan=scan)
         extraction = ExtractionConfig(resolution=args.resolution, coarse_to_fine=not args.dense)
     except ValueError as exc:
         parser.error(str(exc))
@@ -283,6 +335,7 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
                 and r.input.get("n_points") == args.points and r.input.get("noise") == args.noise
                 and r.input.get("partial") == args.partial and r.dataset == str(args.dataset)
                 and r.input.get("unoriented", False) == args.unoriented
+                and r.input.get("scan") == (json.loads(json.dumps(dataclasses.asdict(scan))) if scan else None)
                 and r.input.get("resolution") == args.resolution]
     print(category_table(rows))
     print(f"{summary.done} cases run, {summary.skipped} already stored, {summary.failed} failed; "
@@ -473,6 +526,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_run_parser(commands)
     add_train_parser(commands)
     add_reconstruct_parser(commands)
+    add_render_parser(commands)
     add_reproduce_parser(commands)
     add_zoo_parser(commands)
     return parser

@@ -27,6 +27,7 @@ from benchmarks.claims import Cell, Claim, Comparison
 from data_gen.categories import SHAPENET_CATEGORIES
 from data_gen.dataset import ROOM_CATEGORY, DatasetConfig
 from data_gen.inputs import InputSpec
+from data_gen.scanner import ScanSpec
 
 NOISE_LEVELS = (0.0, 0.0025, 0.005)
 SEEN = ("airplane", "lamp", "display", "rifle", "chair", "cabinet")
@@ -425,8 +426,28 @@ def weighted(p: Preset) -> Experiment:
                       tuple(settings), (claim,))
 
 
+def inputs(p: Preset) -> Experiment:
+    """Table 1's noise-free methods and models on inputs the paper does not test: normals estimated from the
+    points alone, and clouds from virtual depth scans. Each change is read against Table 1's noise-free rows on
+    the same shapes."""
+    entries = [Entry("spsr", "spsr")]
+    entries += [_learned(m, m, ModelJob(m)) for m in ("onet", "conv_onet", "conv_onet_pm")]
+    entries += [Entry("ns", "ns"), _learned("nkf", "nkf", ModelJob("nkf"))]
+    reference = str(table1_key(0.0))
+    scanner = ScanSpec()
+    settings = (
+        Setting(SettingKey("inputs", "unoriented"), InputSpec(1000, unoriented=True), p.categories, tuple(entries),
+                p.per_category, {"reference": reference, "what": "estimated normals"}),
+        Setting(SettingKey("inputs", "scan"), InputSpec(1000, scan=scanner), p.categories, tuple(entries),
+                p.per_category, {"reference": reference, "what": "virtual scans", "scan": scanner}),
+    )
+    return Experiment("inputs", "Inputs beyond the paper: estimated normals and virtual range scans, 1k points",
+                      settings, (), ("Not in the paper: the models are Table 1's noise-free ones, trained on "
+                                     "surface samples with true normals.",))
+
+
 BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "table4": table4, "table5": table5,
-            "table6": table6, "fig9": fig9, "weighted": weighted}
+            "table6": table6, "fig9": fig9, "weighted": weighted, "inputs": inputs}
 # Table 7 (timings) is read from the stored rows of Tables 1 and 4; it needs no run of its own.
 NAMES = (*BUILDERS, "table7")
 

@@ -154,7 +154,7 @@ def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: P
             items.append((f"{name(lab)}{iou}", mesh))
         page.figures += 1
         out.append(f"<figure><figcaption>{E(row.category)}/{E(row.shape_id)} (drag to rotate, wheel to zoom; "
-                   f"all views turn together)</figcaption>{viewer_figure(items, f'fig{page.figures}', size=165, max_faces=4000)}</figure>")
+                   f"all views turn together)</figcaption>{viewer_figure(items, f'fig{page.figures}', size=165, max_faces=4000, posters=True)}</figure>")
     return "".join(out)
 
 
@@ -275,6 +275,52 @@ def section_table6(definition: Experiment, groups: Groups, page: Page) -> str:
     ref = {"nkf_chairs": {c: v["iou"] for c, v in paper.TABLE6["chairs_only"].items()},
            "nkf": {c: v["iou"] for c, v in paper.TABLE6["all"].items()}}
     return (category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page))
+
+
+def section_inputs(definition: Experiment, groups: Groups, page: Page) -> str:
+    """Each method's IoU with true normals (Table 1, noise-free), with estimated normals and on virtual scans,
+    over the shapes every setting has, and the change of each."""
+    present = [s for s in definition.settings if groups.get(s.experiment)]
+    if not present:
+        return _absent(page, "inputs beyond the paper (estimated normals, scans)")
+    labels = definition.settings[0].labels
+    reference = groups.get(definition.settings[0].params["reference"], {})
+    head, rows = "", []
+    for s in present:
+        head += f"<th>{E(s.params['what'])}</th><th>change</th>"
+    for lab in labels:
+        base_rows = reference.get(lab, [])
+        cells = []
+        for s in present:
+            rows_s = groups[s.experiment].get(lab, [])
+            shared = {(r.category, r.shape_id) for r in rows_s} & {(r.category, r.shape_id) for r in base_rows}
+            ours = _mean([r for r in rows_s if (r.category, r.shape_id) in shared], "iou")
+            base = _mean([r for r in base_rows if (r.category, r.shape_id) in shared], "iou")
+            change = ours - base if np.isfinite(ours) and np.isfinite(base) else float("nan")
+            cells.append(f"<td>{fmt(ours)}</td><td>{'' if not np.isfinite(change) else '+' if change >= 0 else ''}"
+                         f"{fmt(change)}</td>")
+        base_all = _mean(base_rows, "iou")
+        rows.append(f"<tr><th>{E(name(lab))}</th><td>{fmt(base_all)} ({len(base_rows)})</td>{''.join(cells)}</tr>")
+    table = ("<table><caption>class-mean IoU, and its change against true normals on the same shapes"
+             "</caption><thead><tr><th>method</th><th>true normals (shapes)</th>" + head + "</tr></thead><tbody>"
+             + "".join(rows) + "</tbody></table>")
+    parts = [table]
+    for s in present:
+        parts.append(method_table(groups[s.experiment], s.labels, TABLE_METRICS, None, s.params["what"]))
+    scan = next((s for s in present if "scan" in s.params), None)
+    if scan is not None:
+        sc = scan.params["scan"]
+        parts.append(f"<p class='note'>Virtual scans: {sc.views} depth images of {sc.resolution}² pixels from "
+                     f"cameras {sc.distance:g} from the centre at random azimuths and elevations in "
+                     f"[{sc.elevation[0]:g}°, {sc.elevation[1]:g}°]; depth noise σ = {sc.depth_noise:g} at that "
+                     f"distance, growing with depth²; pixels seen more obliquely than {sc.max_incidence:g}° dropped; "
+                     "normals from the depth images. 1000 points drawn from all views.</p>")
+        parts.append(viewers(groups[scan.experiment], scan.labels, page))
+    parts.append("<p class='note'>Estimated normals: MeshLab's PCA normals (10 neighbours) turned outward by a "
+                 "convex-hull vote, from the 1000 input points alone. Every method here reads normals: SPSR, "
+                 "Neural Splines and NKF fit along them, and the learned encoders (OccNet, Conv-OccNet(*), NKF) "
+                 "take them as input features, so estimated normals change every input.</p>")
+    return "".join(parts)
 
 
 def section_table7(sources: Sequence[tuple[str, Setting, str]], groups: Groups, page: Page) -> str:
@@ -441,6 +487,7 @@ SECTIONS: dict[str, tuple[str, Callable[[Experiment, Groups, Page], str]]] = {
     "table6": ("Table 6 — chairs-only model", section_table6),
     "fig9": ("Figure 9 — input density", section_fig9),
     "weighted": ("Weighted kernel ridge regression under noise", section_weighted),
+    "inputs": ("Beyond the paper — estimated normals and virtual scans", section_inputs),
 }
 TABLE7 = "Table 7 — timings"
 

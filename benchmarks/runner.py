@@ -25,6 +25,7 @@ from data_gen.files import remove_stale_temporaries
 from data_gen.inputs import InputSpec, shape_input, spec_key
 from data_gen.meshlab import MeshlabError
 from data_gen.native import NativeCrash
+from data_gen.render import RenderUnavailable
 from data_gen.shapefiles import is_complete, load_shape
 from nkf.extraction import ExtractionConfig
 from nkf.interface import InputError, ReconstructionError, check_reconstruction
@@ -142,8 +143,8 @@ def run_case(method, entry: Entry, cfg_hash: str, case: Case, config: RunConfig,
     try:
         start = time.perf_counter()
         try:
-            cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, config.input)
-        except (MeshlabError, NativeCrash, ValueError) as exc:  # the unoriented mode's normal estimation
+            cloud = shape_input(shape.surface_points, shape.surface_normals, case.name, config.input, shape.mesh)
+        except (MeshlabError, NativeCrash, ValueError, RenderUnavailable) as exc:  # normal estimation, scans
             raise InputError(f"input of {case.name}: {exc}") from None
         if config.input.unoriented:
             timings["normals"] = time.perf_counter() - start

@@ -118,13 +118,27 @@ def _common_frame(payloads: list[dict]) -> dict:
     return {"center": ((low + high) / 2).tolist(), "radius": radius if radius > 0 else 1.0}
 
 
+def poster_uri(payload: dict, frame: dict, size: int) -> str:
+    """A ``data:`` URI of a PNG picture of the mesh ``payload`` as the viewer first shows it: the figure's
+    shared ``frame`` (centre, radius), seen from the front-right and above
+    (:func:`data_gen.render.picture`: pyvista off-screen, or matplotlib without EGL)."""
+    from data_gen.render import orbit_camera, picture, png_bytes
+
+    vertices, faces = decode_payload(payload)
+    mesh = trimesh.Trimesh(vertices.astype(np.float64), faces.astype(np.int64), process=False)
+    camera = orbit_camera(radius=0.8 * frame["radius"], centre=tuple(frame["center"]))
+    image, _ = picture(mesh, camera, size, background=(0.94, 0.94, 0.94))  # the viewer's background
+    return "data:image/png;base64," + base64.b64encode(png_bytes(image)).decode("ascii")
+
+
 def viewer_figure(items: list[tuple[str, trimesh.Trimesh | None]], figure_id: str,
-                  size: int = 220, *, max_faces: int = DEFAULT_MAX_FACES) -> str:
+                  size: int = 220, *, max_faces: int = DEFAULT_MAX_FACES, posters: bool = False) -> str:
     """HTML for a row of 3D views, one per ``(caption, mesh)``; ``None`` shows "no surface".
 
     All views share one camera (dragging one turns them all) and one bounding box,
     so the meshes appear at the same scale.  The page must include
-    :func:`viewer_script` once.
+    :func:`viewer_script` once.  With ``posters`` each view also carries a static PNG
+    (:func:`poster_uri`), shown until the viewer draws and kept where WebGL is missing.
     """
     size = int(size)
     if size < 16:
@@ -145,12 +159,17 @@ def viewer_figure(items: list[tuple[str, trimesh.Trimesh | None]], figure_id: st
     for index, (caption, payload) in enumerate(zip(captions, payloads)):
         label = html.escape(caption)
         data = dict(payload, caption=caption)
+        poster = ""
+        if posters and not payload["empty"]:
+            poster = (f'<img class="mv-poster" src="{poster_uri(payload, frame, size)}" width="{size}" '
+                      f'height="{size}" alt="{label}" style="{_CANVAS_STYLE}">')
+        hidden = "display:none;" if poster else ""  # the viewer shows the canvas once WebGL draws
         parts.append(
             f'<figure class="mv-view" style="{_VIEW_STYLE}">'
             f'<canvas class="mv-canvas" data-size="{size}" data-index="{index}" width="{size}" '
-            f'height="{size}" style="{_CANVAS_STYLE}width:{size}px;height:{size}px" '
+            f'height="{size}" style="{_CANVAS_STYLE}width:{size}px;height:{size}px;{hidden}" '
             f'role="img" aria-label="{label}" title="drag: rotate, wheel: zoom, double-click: reset">'
-            f'</canvas>'
+            f'</canvas>{poster}'
             f'<script type="application/json" class="mv-mesh">{script_json(data)}</script>'
             f'<figcaption style="{caption_style}">{label}</figcaption>'
             f'</figure>')

@@ -1,7 +1,8 @@
-"""Input point clouds: a pure, seeded function of a shape's stored surface samples.
+"""Input point clouds: a pure, seeded function of a shape's stored surface samples (or of its mesh, for
+virtual scans).
 
 Inputs are never stored as ground truth: the same (shape, n_points, noise,
-partial, seed) always gives the same cloud, so every method sees the same input.
+partial, scan, seed) always gives the same cloud, so every method sees the same input.
 """
 
 from __future__ import annotations
@@ -10,8 +11,10 @@ import zlib
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import trimesh
 
 from data_gen.orientation import estimate_normals
+from data_gen.scanner import ScanSpec, scan
 
 
 @dataclass(frozen=True)
@@ -25,6 +28,8 @@ class InputSpec:
     seed:     seed of the derivation; combined with the shape's own id by the caller.
     unoriented: replace the true normals by ones estimated from the input points alone
               (data_gen.orientation), to measure what a method loses without them.
+    scan:     draw the points from virtual depth scans of the mesh (data_gen.scanner) instead of its
+              surface samples: occlusion, depth noise, and normals from the depth images.
     """
 
     n_points: int = 1000
@@ -33,8 +38,11 @@ class InputSpec:
     partial_fraction: tuple[float, float] = (0.3, 0.5)
     seed: int = 0
     unoriented: bool = False
+    scan: ScanSpec | None = None
 
     def __post_init__(self) -> None:
+        if self.scan is not None and self.partial:
+            raise ValueError("a scanned input is already partial: use scan or partial, not both")
         if self.n_points <= 0:
             raise ValueError(f"n_points must be positive, got {self.n_points}")
         if not (self.noise >= 0 and np.isfinite(self.noise)):
@@ -75,12 +83,17 @@ def partial_mask(points: np.ndarray, rng: np.random.Generator,
 
 
 def make_input(points: np.ndarray, normals: np.ndarray, spec: InputSpec,
-               rng: np.random.Generator) -> PointCloud:
+               rng: np.random.Generator, mesh: trimesh.Trimesh | None = None) -> PointCloud:
     """Draw an input cloud from surface samples ``points``, ``normals`` : (m, 3).
 
     Points are drawn without replacement when the (possibly partial) pool is
     large enough, then perturbed by Gaussian noise of std ``spec.noise``.
+    With ``spec.scan`` the pool is a virtual scan of ``mesh`` instead (required then).
     """
+    if spec.scan is not None:
+        if mesh is None:
+            raise ValueError("a scanned input needs the shape's mesh")
+        points, normals = scan(mesh, spec.scan, rng)
     points = np.asarray(points, dtype=np.float64)
     normals = np.asarray(normals, dtype=np.float64)
     if len(points) == 0:
@@ -99,19 +112,23 @@ def make_input(points: np.ndarray, normals: np.ndarray, spec: InputSpec,
 
 
 def spec_key(spec: InputSpec) -> dict:
-    """What of ``spec`` enters a result's key: every field, less ``unoriented`` while it is False,
-    so that rows stored before the field existed keep their keys."""
+    """What of ``spec`` enters a result's key: every field, less ``unoriented`` while it is False and
+    ``scan`` while it is None, so that rows stored before those fields existed keep their keys."""
     fields = asdict(spec)
     if not spec.unoriented:
         del fields["unoriented"]
+    if spec.scan is None:
+        del fields["scan"]
     return fields
 
 
-def shape_input(points: np.ndarray, normals: np.ndarray, shape_key: str, spec: InputSpec) -> PointCloud:
+def shape_input(points: np.ndarray, normals: np.ndarray, shape_key: str, spec: InputSpec,
+                mesh: trimesh.Trimesh | None = None) -> PointCloud:
     """The benchmark input of one shape: ``make_input`` seeded by (spec.seed, ``shape_key``).
 
     shape_key: a stable name of the shape, e.g. 'chair/test_00003'; every method
     evaluated on that shape with the same spec sees exactly the same cloud.
+    mesh: the shape's mesh, needed by (and only by) a ``scan`` spec.
     """
     seq = np.random.SeedSequence([spec.seed, zlib.crc32(shape_key.encode())])
-    return make_input(points, normals, spec, np.random.default_rng(seq))
+    return make_input(points, normals, spec, np.random.default_rng(seq), mesh)

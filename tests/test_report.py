@@ -178,3 +178,24 @@ def test_an_outside_method_gets_its_column_and_its_provenance(tmp_path):
     # NKF's 'first' claim is about the paper's methods: the outside method does not enter it
     claims = text[text.index("id='claims'"):]
     assert "convex-hull" not in claims[:claims.index("</section>")]
+
+
+def test_inputs_section_reads_each_change_against_true_normals_on_the_same_shapes(tmp_path):
+    db = tmp_path / "results.sqlite"
+    with ResultStore(db) as store:
+        for shape, iou in (("s0", 0.9), ("s1", 0.7)):
+            store.put(_row("table1/noise=0", "ns", "chair", shape, iou))
+            store.put(_row("table1/noise=0", "nkf", "chair", shape, iou))
+        store.put(_row("inputs/unoriented", "ns", "chair", "s0", 0.6))   # only s0: compared with 0.9
+        store.put(_row("inputs/scan", "ns", "chair", "s0", 0.8))
+        store.put(_row("inputs/scan", "ns", "chair", "s1", 0.4))         # both: 0.6 against 0.8
+        store.put(_row("inputs/scan", "nkf", "chair", "s0", 0.95))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    section = text[text.index("<h2>Beyond the paper"):]
+    table = section[section.index("<table>"):section.index("</table>")]
+    ns = table[table.index("<th>Neural Splines</th>"):]
+    ns = ns[:ns.index("</tr>")]
+    assert "<td>0.800 (2)</td><td>0.600</td><td>-0.300</td><td>0.600</td><td>-0.200</td>" in ns
+    nkf = table[table.index("<th>NKF (ours)</th>"):]
+    nkf = nkf[:nkf.index("</tr>")]
+    assert "<td>0.950</td><td>+0.050</td>" in nkf and "<td>–</td><td>–</td>" in nkf  # no unoriented row

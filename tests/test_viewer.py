@@ -195,7 +195,7 @@ def test_dragging_one_view_turns_every_view_of_the_figure(tmp_path, chromium):
       first.dispatchEvent(new PointerEvent("pointermove", Object.assign({}, at, {clientX: 110, clientY: 70})));
       first.dispatchEvent(new PointerEvent("pointerup", at));
       // the viewer redraws in an animation frame, which headless Chromium schedules late under
-      // load: poll (timers advance with the virtual-time budget) instead of waiting two frames
+      // load: poll until every view has changed (open_page waits for data-changed)
       var tries = 0;
       (function check() {
         var after = Array.prototype.map.call(canvases, snapshot);
@@ -208,7 +208,8 @@ def test_dragging_one_view_turns_every_view_of_the_figure(tmp_path, chromium):
       })();
     });
     </script>"""
-    result = open_page(_page(tmp_path, figure + probe), chromium=chromium, budget_ms=5000)
+    result = open_page(_page(tmp_path, figure + probe), chromium=chromium, budget_ms=5000,
+                       wait_for="document.documentElement.dataset.changed !== undefined")
     assert result.console_errors == []
     assert result.dataset["viewersDrawn"] == "2"
     assert result.dataset["changed"] == "2"
@@ -243,3 +244,37 @@ def test_hung_browser_is_killed(tmp_path, chromium):
     page.write_text("<html><body>slow</body></html>")
     with pytest.raises(RuntimeError, match="did not finish"):
         open_page(page, chromium=chromium, timeout_s=0.05)
+
+
+# ---------- posters ----------
+
+def test_posters_are_pictures_of_each_mesh_and_hide_the_canvas_until_webgl_draws():
+    from io import BytesIO
+
+    from PIL import Image
+
+    fragment = viewer_figure([("box", trimesh.creation.box()), ("none", None)], figure_id="f", size=64,
+                             posters=True)
+    assert fragment.count('class="mv-poster"') == 1  # no poster for "no surface"
+    uri = fragment.split('class="mv-poster" src="', 1)[1].split('"', 1)[0]
+    assert uri.startswith("data:image/png;base64,")
+    import base64
+    image = np.asarray(Image.open(BytesIO(base64.b64decode(uri.split(",", 1)[1]))).convert("RGB"))
+    assert image.shape == (64, 64, 3)
+    assert (image.min(axis=2) < 200).mean() > 0.05  # the box covers part of the picture, not blank
+    assert tuple(image[0, 0]) == (240, 240, 240)  # on the viewer's background
+    canvases = _parse(fragment).canvases
+    assert "display:none" in canvases[0]["style"] and "display:none" not in canvases[1]["style"]
+    assert 'class="mv-poster"' not in viewer_figure([("box", trimesh.creation.box())], figure_id="g")
+
+
+def test_poster_replaces_the_view_without_webgl_and_goes_with_it(tmp_path, chromium):
+    figure = viewer_figure([("box", trimesh.creation.box())], figure_id="f", size=96, posters=True)
+    page = _page(tmp_path, figure)
+    without = open_page(page, chromium=chromium, extra_flags=["--disable-webgl"])
+    assert without.console_errors == [] and without.dataset["viewersError"] == "no webgl"
+    assert 'class="mv-poster"' in without.dom and '<canvas class="mv-canvas"' not in without.dom
+    assert "needs WebGL" in without.dom  # the poster's title says why it is static
+    live = open_page(page, chromium=chromium)
+    assert live.dataset["viewersDrawn"] == "1"
+    assert 'class="mv-poster"' not in live.dom

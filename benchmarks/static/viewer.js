@@ -6,6 +6,8 @@
  *     script.mv-frame (application/json): {"center": [x, y, z], "radius": r}
  *     figure.mv-view, one per view:
  *       canvas.mv-canvas[data-size]
+ *       img.mv-poster (optional): a static picture, shown until WebGL draws
+ *         the view and kept in place of the canvas where WebGL is missing
  *       script.mv-mesh (application/json): the mesh payload (base64 float32
  *         positions, base64 uint32 indices, counts, "empty" for no surface)
  *       figcaption
@@ -359,7 +361,8 @@
     var canvas = holder.querySelector("canvas.mv-canvas");
     if (!canvas) return null;
     var payload = readJson(holder.querySelector("script.mv-mesh")) || { empty: true };
-    var view = { figure: figure, canvas: canvas, geometry: null, empty: false, drawn: 0 };
+    var view = { figure: figure, canvas: canvas, geometry: null, empty: false, drawn: 0,
+                 poster: holder.querySelector("img.mv-poster") };
     if (payload.empty || !payload.faceCount) {
       view.empty = true;
       placeholder(canvas, "no surface");
@@ -405,13 +408,23 @@
       console.warn("mesh viewer: WebGL is not available, 3D views are not shown");
       document.documentElement.dataset.viewersError = "no webgl";
       withMesh.forEach(function (view) {
-        placeholder(view.canvas, "3D view needs WebGL, which this browser does not offer");
+        if (view.poster) {  // the static picture stays; the empty canvas goes
+          view.poster.title = "static picture: the 3D view needs WebGL, which this browser does not offer";
+          view.canvas.parentNode.removeChild(view.canvas);
+        } else {
+          placeholder(view.canvas, "3D view needs WebGL, which this browser does not offer");
+        }
       });
       publish(0, pageViews.length, emptyCount);
       return;
     }
     var drawn = 0;
     withMesh.forEach(function (view) {
+      if (view.poster) {  // WebGL works: the live view replaces the static picture
+        view.poster.parentNode.removeChild(view.poster);
+        view.poster = null;
+        view.canvas.style.display = "block";
+      }
       var count = renderView(view, true);
       view.drawn = Math.max(count, 0);
       view.canvas.dataset.drawnPixels = String(view.drawn);
