@@ -5,13 +5,18 @@ the 3D viewer's script and mesh data): it opens from disk with no network.
 Per experiment: our numbers beside the paper's, ranks, 95 % bootstrap
 intervals, per-category tables, example reconstructions next to the ground
 truth, then the paper's claims with the verdict of our run, and a provenance
-footer.  Every name from data (methods, categories, files, errors) is escaped.
+footer.
+
+The markup lives in Jinja2 templates (``benchmarks/templates/report``) that
+escape every value they print; this module computes what the tables hold.
+Sections are :class:`markupsafe.Markup`, and ``Markup + str`` escapes the
+``str``, so a name from the data (methods, categories, files, errors) cannot
+turn into markup wherever it is joined in.
 """
 
 from __future__ import annotations
 
 import datetime as dt
-import html
 import io
 import json
 from collections.abc import Callable, Sequence
@@ -30,22 +35,18 @@ from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, S
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
 from benchmarks.store import ResultRow, ResultStore
-from benchmarks.summary import Stat, common_cases, group, per_category, ranks, stat, summarise
+from benchmarks.summary import common_cases, group, per_category, ranks, stat, summarise
+from benchmarks.templating import Markup, macros, render
 from benchmarks.viewer import viewer_figure, viewer_script
 from data_gen.files import write_text_atomic
 from nkf.interface import one_line
 from nkf.train import read_history
 
-E = html.escape
 TABLE_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
 PAPER_METRIC = {"iou": "iou", "chamfer_l1": "chamfer", "normal_consistency": "normal_consistency"}
 PROCEDURAL = ("Our data is procedural (13 generated categories named after ShapeNet's, and synthetic rooms), "
               "not ShapeNet or ScanNet: our numbers and the paper's are measured on different shapes. "
               "The paper's Chamfer distance is on another scale than our Chamfer-L1; compare orderings, not values.")
-
-
-def fmt(value: float, digits: int = 3) -> str:
-    return "–" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
 
 def digits(metric: str) -> int:
@@ -56,72 +57,58 @@ def digits(metric: str) -> int:
 class Page:
     """Sections as they are written, plus what the footer needs."""
 
-    sections: list[str]
+    sections: list[dict[str, Any]]  # {id (None: no anchor), title, body}, in page order
     missing: list[str]
     figures: int = 0
     compute: list[dict[str, Any]] = field(default_factory=list)  # the lines of compute.jsonl
 
 
-def _stat_cell(s: Stat, metric: str, rank: int | None) -> str:
-    if s.n == 0:
-        return "<td class='na'>not run</td>"
-    d = digits(metric)
-    best = " class='best'" if rank == 1 else ""
-    interval = f"[{fmt(s.low, d)}, {fmt(s.high, d)}]" if np.isfinite(s.low) else f"n = {s.n}: no interval"
-    return (f"<td{best}>{fmt(s.mean, d)}<span class='sd'> ± {fmt(s.std, d)}</span>"
-            f"<div class='ci'>{interval} · #{rank or '–'}</div></td>")
+def tables():
+    """The macros of ``report/tables.html``: method_table, category_table, details, example, note."""
+    return macros("report/tables.html")
+
+
+def sections():
+    """The macros of ``report/sections.html``: the tables only one section has."""
+    return macros("report/sections.html")
 
 
 def method_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], metrics: Sequence[str],
-                 paper_values: dict[str, dict[str, float]] | None = None, caption: str = "") -> str:
+                 paper_values: dict[str, dict[str, float]] | None = None, caption: str = "") -> Markup:
     """Rows = methods; per metric our class mean ± std, [95 % CI] and rank, then the paper's value."""
     cases = common_cases(by_label, labels)
     stats = {m: {lab: stat(cases.get(lab, []), m) for lab in labels} for m in metrics}
     rank = {m: ranks({lab: s.mean for lab, s in stats[m].items()}, m) for m in metrics}
-    head = "".join(f"<th>{E(METRICS[m].label)} {'↑' if METRICS[m].higher_is_better else '↓'}</th>"
-                   + ("<th class='paper'>paper</th>" if paper_values is not None and m in PAPER_METRIC else "")
-                   for m in metrics)
-    body = []
-    for lab in labels:
-        n = max((stats[m][lab].n for m in metrics), default=0)
-        failed = stats[metrics[0]][lab].failed
-        cells = []
-        for m in metrics:
-            cells.append(_stat_cell(stats[m][lab], m, rank[m].get(lab)))
-            if paper_values is not None and m in PAPER_METRIC:
-                value = paper_values.get(lab, {}).get(PAPER_METRIC[m])
-                cells.append(f"<td class='paper'>{fmt(value, 3)}</td>")
-        body.append(f"<tr><th>{E(name(lab))}</th><td>{n}{f' ({failed} failed)' if failed else ''}</td>"
-                    + "".join(cells) + "</tr>")
-    cap = f"<caption>{E(caption)}</caption>" if caption else ""
-    return (f"<table>{cap}<thead><tr><th>method</th><th>shapes</th>{head}</tr></thead>"
-            f"<tbody>{''.join(body)}</tbody></table>")
+    with_paper = {m: paper_values is not None and m in PAPER_METRIC for m in metrics}
+    columns = [{"label": METRICS[m].label, "arrow": "↑" if METRICS[m].higher_is_better else "↓",
+                "paper": with_paper[m]} for m in metrics]
+    rows = [{"name": name(lab), "shapes": max((stats[m][lab].n for m in metrics), default=0),
+             "failed": stats[metrics[0]][lab].failed,
+             "cells": [{"stat": stats[m][lab], "digits": digits(m), "rank": rank[m].get(lab), "paper": with_paper[m],
+                        "paper_value": (paper_values or {}).get(lab, {}).get(PAPER_METRIC.get(m))}
+                       for m in metrics]}
+            for lab in labels]
+    return tables().method_table({"caption": caption, "columns": columns, "rows": rows})
 
 
 def category_table(by_label: dict[str, list[ResultRow]], labels: Sequence[str], metric: str,
-                   paper_values: dict[str, dict[str, float]] | None = None, caption: str = "") -> str:
-    """Rows = categories; per method our mean (and the paper's, when given)."""
+                   paper_values: dict[str, dict[str, float]] | None = None, caption: str = "") -> Markup:
+    """Rows = categories, then the class mean; per method our mean (and the paper's, when given)."""
     cases = common_cases(by_label, labels)
     per = {lab: per_category(cases.get(lab, []), metric) for lab in labels}
     cats = sorted({c for p in per.values() for c in p})
     if not cats:
-        return ""
-    head = "".join(f"<th>{E(name(lab))}</th>" + ("<th class='paper'>paper</th>" if paper_values is not None else "")
-                   for lab in labels)
-    body = []
+        return Markup()
+    rows = []
     for c in [*cats, "mean"]:
-        cells = []
         values = {lab: (summarise(cases[lab], metric).class_mean if c == "mean" and per[lab] else per[lab].get(c))
                   for lab in labels}
         r = ranks({k: v for k, v in values.items() if v is not None}, metric)
-        for lab in labels:
-            best = " class='best'" if r.get(lab) == 1 else ""
-            cells.append(f"<td{best}>{fmt(values[lab], digits(metric))}</td>")
-            if paper_values is not None:
-                cells.append(f"<td class='paper'>{fmt(paper_values.get(lab, {}).get(c), 3)}</td>")
-        body.append(f"<tr><th>{E(c)}</th>{''.join(cells)}</tr>")
-    cap = f"<caption>{E(caption)}</caption>" if caption else ""
-    return f"<table>{cap}<thead><tr><th>category</th>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+        rows.append({"category": c, "cells": [
+            {"value": values[lab], "digits": digits(metric), "best": r.get(lab) == 1, "paper": paper_values is not None,
+             "paper_value": (paper_values or {}).get(lab, {}).get(c)} for lab in labels]})
+    columns = [{"name": name(lab), "paper": paper_values is not None} for lab in labels]
+    return tables().category_table({"caption": caption, "columns": columns, "rows": rows})
 
 
 def _mean(rows: Sequence[ResultRow], metric: str) -> float:
@@ -137,13 +124,13 @@ def _load_mesh(path: str) -> trimesh.Trimesh | None:
         return None
 
 
-def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: Page, count: int = 1) -> str:
+def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: Page, count: int = 1) -> Markup:
     """Example reconstructions (the first ``count`` common cases) beside the ground truth."""
     cases = common_cases(by_label, labels)
     if not cases:
-        return ""
+        return Markup()
     first = next(iter(cases.values()))
-    out = []
+    out = Markup()
     for row in sorted(first, key=lambda r: (r.category, r.shape_id))[:: max(1, len(first) // max(count, 1))][:count]:
         items: list[tuple[str, trimesh.Trimesh | None]] = [
             ("ground truth", _load_mesh(str(Path(row.dataset) / row.category / row.shape_id / "mesh.ply")))]
@@ -153,15 +140,15 @@ def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: P
             iou = f" · IoU {match[0].metrics['iou']:.3f}" if match else ""
             items.append((f"{name(lab)}{iou}", mesh))
         page.figures += 1
-        out.append(f"<figure><figcaption>{E(row.category)}/{E(row.shape_id)} (drag to rotate, wheel to zoom; "
-                   f"all views turn together)</figcaption>{viewer_figure(items, f'fig{page.figures}', size=165, max_faces=4000, posters=True)}</figure>")
-    return "".join(out)
+        figure = viewer_figure(items, f"fig{page.figures}", size=165, max_faces=4000, posters=True)
+        out += tables().example(f"{row.category}/{row.shape_id}", figure)
+    return out
 
 
-def _absent(page: Page, what: str) -> str:
+def _absent(page: Page, what: str) -> Markup:
     """Record a section without rows: listed as not run."""
     page.missing.append(what)
-    return ""
+    return Markup()
 
 
 # ---- sections -------------------------------------------------------------------------------------------
@@ -171,25 +158,24 @@ def _absent(page: Page, what: str) -> str:
 Groups = dict[str, dict[str, list[ResultRow]]]
 
 
-def section_table1(definition: Experiment, groups: Groups, page: Page) -> str:
-    parts = []
+def section_table1(definition: Experiment, groups: Groups, page: Page) -> Markup:
+    parts = Markup()
     for setting in definition.settings:
         exp, labels, noise = groups.get(setting.experiment), setting.labels, setting.params["noise"]
         if not exp:
             page.missing.append(f"Table 1 at noise {noise:g}")
             continue
         ref = {m: {k: v[0] for k, v in paper.TABLE1[noise][m].items()} for m in paper.TABLE1[noise]}
-        parts.append(method_table(exp, labels, TABLE_METRICS, ref, f"noise σ = {noise:g}"))
+        parts += method_table(exp, labels, TABLE_METRICS, ref, f"noise σ = {noise:g}")
         per_ref = {m: {c: v["iou"] for c, v in paper.TABLE8[noise][m].items()} for m in paper.TABLE8[noise]}
-        parts.append("<details><summary>per category IoU (Table 8)</summary>"
-                     + category_table(exp, labels, "iou", per_ref, f"IoU per category, noise σ = {noise:g}")
-                     + "</details>")
+        parts += tables().details("per category IoU (Table 8)",
+                                  category_table(exp, labels, "iou", per_ref, f"IoU per category, noise σ = {noise:g}"))
         if noise == 0.0:
-            parts.append(viewers(exp, labels, page, 2))
-    return "".join(parts)
+            parts += viewers(exp, labels, page, 2)
+    return parts
 
 
-def section_table2(definition: Experiment, groups: Groups, page: Page) -> str:
+def section_table2(definition: Experiment, groups: Groups, page: Page) -> Markup:
     setting = definition.settings[0]
     exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
@@ -198,11 +184,11 @@ def section_table2(definition: Experiment, groups: Groups, page: Page) -> str:
     per_ref = {"conv_onet": {c: v["iou"] for c, v in paper.TABLE9["conv_onet_pm"].items()},
                "nkf": {c: v["iou"] for c, v in paper.TABLE9["nkf"].items()}}
     return (method_table(exp, labels, TABLE_METRICS, ref, "partial input (≤ 50 % of the surface)")
-            + "<details><summary>per category IoU (Table 9)</summary>"
-            + category_table(exp, labels, "iou", per_ref) + "</details>" + viewers(exp, labels, page))
+            + tables().details("per category IoU (Table 9)", category_table(exp, labels, "iou", per_ref))
+            + viewers(exp, labels, page))
 
 
-def section_table3(definition: Experiment, groups: Groups, page: Page) -> str:
+def section_table3(definition: Experiment, groups: Groups, page: Page) -> Markup:
     setting = definition.settings[0]
     exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
@@ -210,31 +196,23 @@ def section_table3(definition: Experiment, groups: Groups, page: Page) -> str:
     all_cat = groups.get(setting.params["reference"], {})
     cats = {r.category for rows in exp.values() for r in rows}
     rows = []
-    drops = {}
     cases = common_cases(exp, labels)
     for lab in labels:
         ours = _mean(cases.get(lab, []), "iou")
-        ref_rows = [r for r in all_cat.get(lab, []) if r.category in cats]
-        base = _mean(ref_rows, "iou")
-        drops[lab] = (ours - base) / base if np.isfinite(base) and base > 0 else float("nan")
-        pv, pb = paper.TABLE3.get(lab, {}).get("iou", (None, None))
-        rows.append(f"<tr><th>{E(name(lab))}</th><td>{fmt(ours)}</td><td>{fmt(base)}</td>"
-                    f"<td>{fmt(100 * drops[lab], 1)} %</td><td class='paper'>{fmt(pv)}</td>"
-                    f"<td class='paper'>{fmt(None if pb is None else 100 * pb, 1)} %</td></tr>")
-    table = ("<table><caption>IoU on the unseen categories; change versus the all-category model on the same "
-             "shapes</caption><thead><tr><th>method</th><th>IoU</th><th>all-category model</th><th>change</th>"
-             "<th class='paper'>paper IoU</th><th class='paper'>paper change</th></tr></thead><tbody>"
-             + "".join(rows) + "</tbody></table>")
+        base = _mean([r for r in all_cat.get(lab, []) if r.category in cats], "iou")
+        paper_iou, paper_change = paper.TABLE3.get(lab, {}).get("iou", (None, None))
+        rows.append({"name": name(lab), "ours": ours, "base": base, "paper_iou": paper_iou,
+                     "paper_change": paper_change,
+                     "change": (ours - base) / base if np.isfinite(base) and base > 0 else float("nan")})
     ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
-    return (table + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
-            + f"<p class='note'>trained on {E(', '.join(setting.params['train_categories']))}; tested on "
-              f"{E(', '.join(c for c in setting.categories if c in cats))}. The all-category reference is the Table 1 "
-              "noise-free model; where that is a shipped checkpoint it was trained longer than the preset's "
-              "from-scratch budget, so the change also holds that difference in training.</p>"
+    return (sections().out_of_category(rows)
+            + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
+            + sections().out_of_category_note(setting.params["train_categories"],
+                                              [c for c in setting.categories if c in cats])
             + viewers(exp, labels, page))
 
 
-def section_table4(definition: Experiment, groups: Groups, page: Page) -> str:
+def section_table4(definition: Experiment, groups: Groups, page: Page) -> Markup:
     setting = definition.settings[0]
     exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
@@ -247,7 +225,7 @@ def section_table4(definition: Experiment, groups: Groups, page: Page) -> str:
             + viewers(exp, labels, page))
 
 
-def section_table5(definition: Experiment, groups: Groups, page: Page) -> str:
+def section_table5(definition: Experiment, groups: Groups, page: Page) -> Markup:
     setting = definition.settings[0]
     exp = groups.get(setting.experiment)
     if not exp:
@@ -255,29 +233,23 @@ def section_table5(definition: Experiment, groups: Groups, page: Page) -> str:
     cases = common_cases(exp, setting.labels)
     grid = setting.params["grid"]  # {(with L1, feature dimension): label}
     dims = sorted({d for _, d in grid})
-    rows = []
-    for with_l1 in (False, True):
-        cells = []
-        for d in dims:
-            v = _mean(cases.get(grid[with_l1, d], []), "iou")
-            cells.append(f"<td>{fmt(v)}</td><td class='paper'>{fmt(paper.TABLE5[with_l1][d])}</td>")
-        rows.append(f"<tr><th>{'with' if with_l1 else 'without'} L1</th>{''.join(cells)}</tr>")
-    head = "".join(f"<th>d = {d}</th><th class='paper'>paper</th>" for d in dims)
-    return (f"<table><caption>mean IoU</caption><thead><tr><th></th>{head}</tr></thead>"
-            f"<tbody>{''.join(rows)}</tbody></table>")
+    rows = [{"with_l1": with_l1, "cells": [{"ours": _mean(cases.get(grid[with_l1, d], []), "iou"),
+                                            "paper": paper.TABLE5[with_l1][d]} for d in dims]}
+            for with_l1 in (False, True)]
+    return sections().ablation(dims, rows)
 
 
-def section_table6(definition: Experiment, groups: Groups, page: Page) -> str:
+def section_table6(definition: Experiment, groups: Groups, page: Page) -> Markup:
     setting = definition.settings[0]
     exp, labels = groups.get(setting.experiment), setting.labels
     if not exp:
         return _absent(page, "Table 6 (chairs only)")
     ref = {"nkf_chairs": {c: v["iou"] for c, v in paper.TABLE6["chairs_only"].items()},
            "nkf": {c: v["iou"] for c, v in paper.TABLE6["all"].items()}}
-    return (category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page))
+    return category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page)
 
 
-def section_inputs(definition: Experiment, groups: Groups, page: Page) -> str:
+def section_inputs(definition: Experiment, groups: Groups, page: Page) -> Markup:
     """Each method's IoU with true normals (Table 1, noise-free), with estimated normals and on virtual scans,
     over the shapes every setting has, and the change of each."""
     present = [s for s in definition.settings if groups.get(s.experiment)]
@@ -285,9 +257,7 @@ def section_inputs(definition: Experiment, groups: Groups, page: Page) -> str:
         return _absent(page, "inputs beyond the paper (estimated normals, scans)")
     labels = definition.settings[0].labels
     reference = groups.get(definition.settings[0].params["reference"], {})
-    head, rows = "", []
-    for s in present:
-        head += f"<th>{E(s.params['what'])}</th><th>change</th>"
+    rows = []
     for lab in labels:
         base_rows = reference.get(lab, [])
         cells = []
@@ -296,71 +266,53 @@ def section_inputs(definition: Experiment, groups: Groups, page: Page) -> str:
             shared = {(r.category, r.shape_id) for r in rows_s} & {(r.category, r.shape_id) for r in base_rows}
             ours = _mean([r for r in rows_s if (r.category, r.shape_id) in shared], "iou")
             base = _mean([r for r in base_rows if (r.category, r.shape_id) in shared], "iou")
-            change = ours - base if np.isfinite(ours) and np.isfinite(base) else float("nan")
-            cells.append(f"<td>{fmt(ours)}</td><td>{'' if not np.isfinite(change) else '+' if change >= 0 else ''}"
-                         f"{fmt(change)}</td>")
-        base_all = _mean(base_rows, "iou")
-        rows.append(f"<tr><th>{E(name(lab))}</th><td>{fmt(base_all)} ({len(base_rows)})</td>{''.join(cells)}</tr>")
-    table = ("<table><caption>class-mean IoU, and its change against true normals on the same shapes"
-             "</caption><thead><tr><th>method</th><th>true normals (shapes)</th>" + head + "</tr></thead><tbody>"
-             + "".join(rows) + "</tbody></table>")
-    parts = [table]
+            cells.append({"ours": ours, "change": ours - base})
+        rows.append({"name": name(lab), "base": _mean(base_rows, "iou"), "base_shapes": len(base_rows),
+                     "cells": cells})
+    parts = sections().inputs([s.params["what"] for s in present], rows)
     for s in present:
-        parts.append(method_table(groups[s.experiment], s.labels, TABLE_METRICS, None, s.params["what"]))
+        parts += method_table(groups[s.experiment], s.labels, TABLE_METRICS, None, s.params["what"])
     scan = next((s for s in present if "scan" in s.params), None)
     if scan is not None:
-        sc = scan.params["scan"]
-        parts.append(f"<p class='note'>Virtual scans: {sc.views} depth images of {sc.resolution}² pixels from "
-                     f"cameras {sc.distance:g} from the centre at random azimuths and elevations in "
-                     f"[{sc.elevation[0]:g}°, {sc.elevation[1]:g}°]; depth noise σ = {sc.depth_noise:g} at that "
-                     f"distance, growing with depth²; pixels seen more obliquely than {sc.max_incidence:g}° dropped; "
-                     "normals from the depth images. 1000 points drawn from all views.</p>")
-        parts.append(viewers(groups[scan.experiment], scan.labels, page))
-    parts.append("<p class='note'>Estimated normals: MeshLab's PCA normals (10 neighbours) turned outward by a "
-                 "convex-hull vote, from the 1000 input points alone. Every method here reads normals: SPSR, "
-                 "Neural Splines and NKF fit along them, and the learned encoders (OccNet, Conv-OccNet(*), NKF) "
-                 "take them as input features, so estimated normals change every input.</p>")
-    return "".join(parts)
+        parts += sections().scan_note(scan.params["scan"]) + viewers(groups[scan.experiment], scan.labels, page)
+    return parts + sections().normals_note()
 
 
-def section_table7(sources: Sequence[tuple[str, Setting, str]], groups: Groups, page: Page) -> str:
+def section_table7(sources: Sequence[tuple[str, Setting, str]], groups: Groups, page: Page) -> Markup:
     """NKF's stage timings in each (title, setting, paper column) of ``sources``."""
     stages = ("encoder", "solve", "evaluation", "marching_cubes")
-    cols = []
+    parts = Markup()
     for title, setting, ref in sources:
         rows = [r for r in groups.get(setting.experiment, {}).get("nkf", []) if r.status == "ok"]
         if not rows:
             page.missing.append(f"Table 7 timings for {title}")
             continue
-        med = {s: float(np.median([r.timings.get(s, np.nan) for r in rows])) * 1000 for s in stages}
-        device = rows[0].provenance.get("device", "")
         paper_ms = paper.TABLE7[ref]
-        cells = "".join(f"<tr><th>{E(s)}</th><td>{fmt(med[s], 1)}</td>"
-                        f"<td class='paper'>{fmt(paper_ms.get({'evaluation': 'eval'}.get(s, s)), 1)}</td></tr>"
-                        for s in stages)
-        cols.append(f"<table><caption>{E(title)}: median ms over {len(rows)} shapes, "
-                    f"{rows[0].input.get('n_points')} points, {rows[0].input.get('resolution')}³ grid, "
-                    f"coarse-to-fine; {E(device)}</caption><thead><tr><th>stage</th><th>ours</th>"
-                    f"<th class='paper'>paper (GPU)</th></tr></thead><tbody>{cells}</tbody></table>")
-    if not cols:
-        return ""
+        parts += sections().timings({
+            "title": title, "shapes": len(rows), "points": rows[0].input.get("n_points"),
+            "resolution": rows[0].input.get("resolution"), "device": rows[0].provenance.get("device", ""),
+            "stages": [{"stage": s, "ours": float(np.median([r.timings.get(s, np.nan) for r in rows])) * 1000,
+                        "paper": paper_ms.get({"evaluation": "eval"}.get(s, s))} for s in stages]})
+    if not parts:
+        return parts
     settings = "; ".join(f"{k}: {v}" for k, v in paper.TABLE7_SETTINGS.items())
-    return "".join(cols) + f"<p class='note'>Paper: {E(settings)}</p>"
+    return parts + tables().note(f"Paper: {settings}")
 
 
-def _svg(fig) -> str:
-    """A matplotlib figure as inline SVG markup (the figure is closed)."""
+def _svg(fig) -> Markup:
+    """A matplotlib figure as inline SVG markup (the figure is closed; matplotlib escapes its text)."""
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
     buf = io.StringIO()
-    fig.savefig(buf, format="svg")
+    with plt.rc_context({"svg.hashsalt": "nkf-report"}):  # the same figure gives the same ids: pages diff cleanly
+        fig.savefig(buf, format="svg", metadata={"Date": None})
     plt.close(fig)
     svg = buf.getvalue()
-    return svg[svg.index("<svg"):]
+    return Markup(svg[svg.index("<svg"):])
 
 
-def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> str:
+def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> Markup:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -378,7 +330,7 @@ def _svg_plot(series: dict[str, list[tuple[int, float]]], paper_note: str) -> st
     return _svg(fig)
 
 
-def section_fig9(definition: Experiment, groups: Groups, page: Page) -> str:
+def section_fig9(definition: Experiment, groups: Groups, page: Page) -> Markup:
     series: dict[str, list[tuple[int, float]]] = {}
     for setting in definition.settings:
         exp, n = groups.get(setting.experiment), setting.params["points"]
@@ -393,27 +345,20 @@ def section_fig9(definition: Experiment, groups: Groups, page: Page) -> str:
         at = dict(series.get(f"{lab}-1k", []))
         if 1000 in at and 1000 not in dict(pts):
             pts.append((1000, at[1000]))
-    ns = sorted({n for pts in series.values() for n, _ in pts})
-    rows = ""
-    for lab, pts in sorted(series.items()):
-        at = dict(pts)
-        rows += (f"<tr><th>{E(name(lab))}</th>"
-                 + "".join(f"<td>{fmt(at[n])}</td>" if n in at else "<td class='na'>—</td>" for n in ns) + "</tr>")
-    return (f"<div class='plot'>{_svg_plot(series, 'procedural test shapes; -1k: trained on 1000 points')}</div>"
-            f"<table><caption>mean IoU</caption><thead><tr><th>method</th>"
-            + "".join(f"<th>{n}</th>" for n in ns) + f"</tr></thead><tbody>{rows}</tbody></table>")
+    points = sorted({n for pts in series.values() for n, _ in pts})
+    rows = [{"name": name(lab), "iou": dict(pts)} for lab, pts in sorted(series.items())]
+    return sections().density(_svg_plot(series, "procedural test shapes; -1k: trained on 1000 points"), points, rows)
 
 
-def section_weighted(definition: Experiment, groups: Groups, page: Page) -> str:
-    parts = []
+def section_weighted(definition: Experiment, groups: Groups, page: Page) -> Markup:
+    parts = Markup()
     for setting in definition.settings:
         exp = groups.get(setting.experiment)
         if exp:
-            parts.append(method_table(exp, setting.labels, TABLE_METRICS, None,
-                                      f"noise σ = {setting.params['noise']:g}"))
+            parts += method_table(exp, setting.labels, TABLE_METRICS, None, f"noise σ = {setting.params['noise']:g}")
     if not parts:
         page.missing.append("weighted vs unweighted")
-    return "".join(parts)
+    return parts
 
 
 def _source(job: str, entry: dict[str, Any]) -> str:
@@ -431,7 +376,7 @@ def _source(job: str, entry: dict[str, Any]) -> str:
     return note
 
 
-def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) -> str:
+def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) -> Markup:
     """Validation IoU against CPU hours, one line per model (dashed: not converged)."""
     import matplotlib
 
@@ -449,32 +394,25 @@ def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) ->
     return _svg(fig)
 
 
-def section_models(plan: dict[str, Any]) -> str:
+def section_models(plan: dict[str, Any]) -> Markup:
     """Every model the run used: where it came from, its budget, validation IoU, convergence, and the curves."""
     jobs = plan.get("jobs", {})
     if not jobs:
-        return ""
+        return Markup()
     rows, histories = [], {}
     for job, entry in jobs.items():
         seconds, threads = entry.get("train_seconds"), entry.get("threads") or 1
-        hours = None if seconds is None else seconds * threads / 3600
-        converged = {True: "yes", False: "no"}.get(entry.get("converged"), "unknown")
-        rows.append(f"<tr><th>{E(job)}</th><td>{E(_source(job, entry))}</td><td>{entry.get('steps') or '–'} x "
-                    f"{entry.get('batch_shapes') or 1}</td><td>{fmt(hours, 2)}</td><td>{fmt(entry.get('val_iou'))}</td>"
-                    f"<td class='{'supported' if converged == 'yes' else 'inconclusive'}'>{converged}</td></tr>")
+        rows.append({"job": job, "source": _source(job, entry), "steps": entry.get("steps") or "–",
+                     "shapes": entry.get("batch_shapes") or 1,
+                     "hours": None if seconds is None else seconds * threads / 3600, "val_iou": entry.get("val_iou"),
+                     "converged": {True: "yes", False: "no"}.get(entry.get("converged"), "unknown")})
         history = entry.get("history")
         if history and Path(history).is_file():
             points = [(float(r["seconds"]) * threads / 3600, float(r["val_iou"])) for r in read_history(Path(history))
                       if r.get("val_iou") not in (None, "", "nan")]
             if points:
                 histories[job] = (points, entry.get("converged") is True)
-    table = ("<table><caption>the models behind this run</caption><thead><tr><th>job</th><th>source</th>"
-             "<th>steps x shapes</th><th>CPU h</th><th>validation IoU</th><th>converged</th></tr></thead><tbody>"
-             + "".join(rows) + "</tbody></table>")
-    plot = f"<div class='plot'>{_curves_svg(histories)}</div>" if histories else ""
-    return (table + plot + "<p class='note'>Converged: under a decayed step size, the last quarter of the run gained "
-            "less than 0.005 validation IoU (52 validation shapes). Claims resting on a model that has not converged "
-            "are marked budget-limited.</p>")
+    return sections().models(rows, _curves_svg(histories) if histories else "")
 
 
 # how each experiment of benchmarks.experiments is drawn, and the heading it gets
@@ -502,20 +440,6 @@ def timing_sources(exps: Sequence[Experiment]) -> list[tuple[str, Setting, str]]
     if "table4" in by_name:
         sources.append(("scenes (Table 4)", by_name["table4"].settings[0], "scannet"))
     return sources
-
-
-STYLE = """
-body{font:14px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1250px;padding:0 18px 40px;color:#222}
-h1{margin-bottom:0}h2{border-bottom:1px solid #ccc;padding-top:12px}
-.banner{background:#fff6d6;border:1px solid #e6cf7a;padding:8px 12px;border-radius:4px}
-table{border-collapse:collapse;margin:10px 0;font-size:13px}caption{text-align:left;font-weight:600;padding:4px 0}
-th,td{border:1px solid #ddd;padding:3px 7px;text-align:right;vertical-align:top}th{background:#f6f6f6}
-tbody th{text-align:left}.paper{color:#666;background:#fafafa}.best{font-weight:700;background:#eaf6ea}
-.sd{color:#888;font-size:11px}.ci{color:#999;font-size:10px}.na{color:#aaa}.note{color:#555;font-size:12px}
-.claims td,.claims th{text-align:left}.supported{color:#17692a;font-weight:600}.contradicted{color:#a11;font-weight:600}
-.inconclusive{color:#8a6d00;font-weight:600}.not-run{color:#888}.budget-limited{font-style:italic}figure{margin:10px 0}figcaption{font-size:12px;color:#555}.plot svg{max-width:820px;height:auto}
-footer{margin-top:30px;font-size:12px;color:#555;border-top:1px solid #ccc}
-"""
 
 
 def _compute_lines(path: Path) -> list[dict[str, Any]]:
@@ -580,7 +504,7 @@ def _per_model(values: Any) -> str:
     return ", ".join(f"{name(k)} {v}" for k, v in values.items())
 
 
-def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
+def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> Markup:
     commits = sorted({r.provenance.get("git_commit", "?") for r in rows})
     devices = sorted({r.provenance.get("device", "?") for r in rows})
     packages = rows[-1].provenance.get("packages", {}) if rows else {}
@@ -594,26 +518,19 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> str:
         except (OSError, ValueError):
             generator.append(f"{d}: dataset.json not found")
     settings = plan.get("preset", {})
-    preset = settings.get("name", "unknown")
     pending = sorted(set(plan.get("needed", {})) - set(plan.get("jobs", {})))
-    missing = "".join(f"<li>{E(m)}</li>" for m in page.missing)
-    missing += "".join(f"<li>model not trained yet: {E(k)}</li>" for k in pending)
-    missing = missing or "<li>nothing: every section has rows</li>"
-    budget = _budget(plan) if settings else "no plan.json"
     outside = {r.provenance["method"]["name"]: r.provenance["method"] for r in rows
                if r.provenance.get("method", {}).get("version")}  # the project's own methods have no version
-    outside_line = "".join(f"<li>method {E(m)}: {E(o['origin'])}, version {E(o['version'])}, config "
-                           f"{E(', '.join(sorted({r.config_hash for r in rows if r.registered == m})))}</li>"
-                           for m, o in sorted(outside.items()))
-    return (f"<footer><h3>Provenance</h3><ul><li>preset: {E(str(preset))}</li><li>models: {E(budget)}</li>"
-            f"{outside_line}"
-            f"<li>compute: {E(_compute(rows, plan, page))}</li>"
-            f"<li>data: {E('; '.join(generator))}</li>"
-            f"<li>code: {E(', '.join(commits))}</li><li>hardware: {E(' | '.join(devices))}</li>"
-            f"<li>packages: {E(', '.join(f'{k} {v}' for k, v in packages.items()))}</li>"
-            f"<li>rows: {len(rows)}, written {E(dates[0] if dates else '?')} to {E(dates[-1] if dates else '?')}</li>"
-            f"<li>report built {E(dt.datetime.now(dt.timezone.utc).isoformat(timespec='seconds'))}</li></ul>"
-            f"<h3>Not run</h3><ul>{missing}</ul><p>{E(PROCEDURAL)}</p><p>Paper: {E(paper.PAPER)}</p></footer>")
+    lines = [("preset", str(settings.get("name", "unknown"))), ("models", _budget(plan) if settings else "no plan.json")]
+    lines += [(f"method {m}", f"{o['origin']}, version {o['version']}, config "
+                              + ", ".join(sorted({r.config_hash for r in rows if r.registered == m})))
+              for m, o in sorted(outside.items())]
+    lines += [("compute", _compute(rows, plan, page)), ("data", "; ".join(generator)), ("code", ", ".join(commits)),
+              ("hardware", " | ".join(devices)), ("packages", ", ".join(f"{k} {v}" for k, v in packages.items())),
+              ("rows", f"{len(rows)}, written {dates[0] if dates else '?'} to {dates[-1] if dates else '?'}"),
+              ("report built", dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))]
+    missing = page.missing + [f"model not trained yet: {k}" for k in pending]
+    return render("report/footer.html", lines=lines, missing=missing, procedural=PROCEDURAL, paper=paper.PAPER)
 
 
 CLAIMS_NOTE = (f"Each effect is a class mean over the shapes both sides have, with a 95 % BCa bootstrap interval "
@@ -637,27 +554,19 @@ def convergence_of(exps: Sequence[Experiment], plan: dict[str, Any]) -> dict[Cel
             for exp in exps for s in exp.settings for e in s.entries if e.job is not None}
 
 
-def claims_table(exps: Sequence[Experiment], groups, plan: dict[str, Any]) -> str:
+def claims_table(exps: Sequence[Experiment], groups, plan: dict[str, Any]) -> Markup:
     """Every experiment's claims with their verdicts on ``groups`` (rows by setting, then label)."""
     cells = {Cell(setting, label): rows for setting, by_label in groups.items() for label, rows in by_label.items()}
     converged = convergence_of(exps, plan)
-    body = []
+    rows = []
     for exp in exps:
         for claim in exp.claims:
             verdict = check(claim, cells, converged)
-            lines = evidence(verdict, name).splitlines()
-            shown = E(lines[0]) if lines else ""
-            more = (f"<details><summary>{len(lines) - 1} more</summary>{'<br>'.join(E(x) for x in lines[1:])}</details>"
-                    if len(lines) > 1 else "")
-            css = verdict.verdict.replace(" ", "-") + (" budget-limited" if verdict.budget_limited else "")
-            body.append(f"<tr id='claim-{E(claim.id)}'><td>{E(claim.text)}</td><td class='paper'>{E(claim.paper)}</td>"
-                        f"<td class='{css}'>{E(verdict.label)}</td><td>{shown}{more}</td></tr>")
+            rows.append({"id": claim.id, "text": claim.text, "paper": claim.paper, "verdict": verdict.label,
+                         "css": verdict.verdict.replace(" ", "-") + (" budget-limited" if verdict.budget_limited else ""),
+                         "evidence": evidence(verdict, name).splitlines()})
     deviations = list(DEVIATIONS) + [d for exp in exps for d in exp.deviations]
-    return (f"<p class='note'>{E(CLAIMS_NOTE)}</p><details open><summary>where this run departs from the paper"
-            f"</summary><ul class='note'>{''.join(f'<li>{E(d)}</li>' for d in deviations)}</ul></details>"
-            f"<table class='claims'><thead><tr><th>claim</th>"
-            f"<th class='paper'>paper</th><th>verdict</th><th>our effects</th></tr></thead>"
-            f"<tbody>{''.join(body)}</tbody></table>")
+    return render("report/claims.html", note=CLAIMS_NOTE, deviations=deviations, rows=rows)
 
 
 def read_plan(path: Path) -> dict[str, Any]:
@@ -693,40 +602,29 @@ def build_report(results: Path, out: Path) -> Path:
     compute_path = db.parent / "compute.jsonl"
     if compute_path.is_file():
         page.compute = _compute_lines(compute_path)
-    toc = []
     exps = experiments_of(plan)
 
-    def add(key: str, title: str, body: str) -> None:
+    def add(key: str | None, title: str, body: Markup) -> None:
         if body:
-            toc.append(f"<li><a href='#{key}'>{E(title)}</a></li>")
-            page.sections.append(f"<section id='{key}'><h2>{E(title)}</h2>{body}</section>")
+            page.sections.append({"id": key, "title": title, "body": body})
 
     for exp in exps:
         title, section = SECTIONS[exp.name]
         add(exp.name, title, section(exp, groups, page))
         if exp.name == "table6":  # Table 7 reads Tables 1 and 4's rows; it sits in the paper's order
             add("table7", TABLE7, section_table7(timing_sources(exps), groups, page))
-    models = section_models(plan)
-    if models:
-        toc.append("<li><a href='#models'>Models: budgets and convergence</a></li>")
-        page.sections.append(f"<section id='models'><h2>Models: budgets and convergence</h2>{models}</section>")
+    add("models", "Models: budgets and convergence", section_models(plan))
     defined = {s.experiment for exp in exps for s in exp.settings}
-    other = sorted(k for k in groups if k not in defined)
-    for key in other:
-        exp = groups[key]
-        labels = sorted(exp)
-        page.sections.append(f"<section><h2>{E(key)}</h2>{method_table(exp, labels, TABLE_METRICS)}"
-                             f"{category_table(exp, labels, 'iou')}{viewers(exp, labels, page)}</section>")
-        toc.append(f"<li>{E(key)}</li>")
+    for key in sorted(k for k in groups if k not in defined):  # rows of `nkf-bench run`: a generic section each
+        exp, labels = groups[key], sorted(groups[key])
+        add(None, key, method_table(exp, labels, TABLE_METRICS) + category_table(exp, labels, "iou")
+            + viewers(exp, labels, page))
+    banner = (f"{PROCEDURAL} Cells: class mean ± std over shapes, [95 % bootstrap interval; none below {MIN_SHAPES} "
+              "shapes] · rank; grey columns are the paper's numbers.")
     claims = claims_table(exps, groups, plan)
-    doc = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>NKF reproduction leaderboard</title>"
-           f"<script>{error_hook_script()}</script><style>{STYLE}</style></head><body>"
-           f"<h1>Neural Kernel Fields: reproduction leaderboard</h1>"
-           f"<p class='banner'>{E(PROCEDURAL)} Cells: class mean ± std over shapes, [95 % bootstrap interval; "
-           f"none below {MIN_SHAPES} shapes] · rank; grey columns are the paper's numbers.</p><ul>{''.join(toc)}</ul>"
-           f"<section id='claims'><h2>The paper's claims, checked on this run</h2>{claims}</section>"
-           f"{''.join(page.sections)}{_footer(rows, plan, page)}<script>{viewer_script()}</script></body></html>")
+    doc = render("report/page.html", error_hook=Markup(error_hook_script()), viewer=viewer_script(), banner=banner,
+                 claims=claims, sections=page.sections, footer=_footer(rows, plan, page))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "index.html", doc, mode=0o644)  # a page to publish: readable whatever the umask
+    write_text_atomic(out / "index.html", doc + "\n", mode=0o644)  # a page to publish: readable whatever the umask
     return out / "index.html"

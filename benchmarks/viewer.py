@@ -6,33 +6,27 @@ The pages stay self-contained: mesh data is embedded as base64 in
 :func:`viewer_script`.  Nothing is fetched when a page is opened.
 
 A figure is a row of views that share one camera, so a reconstruction and the
-ground truth can be turned together::
+ground truth can be turned together.  Both functions return
+:class:`markupsafe.Markup`; adding a plain ``str`` to it escapes the ``str``::
 
-    page = f"<script>{viewer_script()}</script>" + viewer_figure(
+    page = Markup("<script>%s</script>") % viewer_script() + viewer_figure(
         [("ground truth", gt_mesh), ("NKF", nkf_mesh), ("SPSR", None)], figure_id="chair-3")
 """
 from __future__ import annotations
 
 import base64
-import html
-import json
 from functools import lru_cache
 from importlib import resources
 
 import numpy as np
 import trimesh
 
+from benchmarks.templating import Markup, render
 from data_gen.meshclean import clean_trimesh
 from data_gen.meshlab import MeshlabError, quadric_decimation
 from data_gen.native import NativeCrash
 
 DEFAULT_MAX_FACES = 15000
-_STYLE = (
-    "display:flex;flex-wrap:wrap;gap:10px;align-items:flex-start;margin:8px 0;"
-)
-_VIEW_STYLE = "margin:0;display:flex;flex-direction:column;align-items:center;"
-_CANVAS_STYLE = "display:block;background:#f0f0f0;border:1px solid #ddd;"
-_CAPTION_STYLE = "font:13px sans-serif;color:#333;margin-top:4px;max-width:{size}px;text-align:center;"
 
 
 def _is_empty(mesh: trimesh.Trimesh | None) -> bool:
@@ -98,16 +92,6 @@ def decode_payload(payload: dict) -> tuple[np.ndarray, np.ndarray]:
     return positions, indices
 
 
-def script_json(value) -> str:
-    """``value`` as JSON that is safe inside a ``<script>`` element.
-
-    Every ``<``, ``>`` and ``&`` becomes a ``\\u`` escape, so neither ``</script>``
-    nor ``<!--`` can end or upset the element; JSON.parse gives back the same value.
-    """
-    text = json.dumps(value, separators=(",", ":"), allow_nan=False)
-    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
-
-
 def _common_frame(payloads: list[dict]) -> dict:
     boxes = [np.asarray(p["bounds"], dtype=np.float64) for p in payloads if not p["empty"]]
     if not boxes:
@@ -132,7 +116,7 @@ def poster_uri(payload: dict, frame: dict, size: int) -> str:
 
 
 def viewer_figure(items: list[tuple[str, trimesh.Trimesh | None]], figure_id: str,
-                  size: int = 220, *, max_faces: int = DEFAULT_MAX_FACES, posters: bool = False) -> str:
+                  size: int = 220, *, max_faces: int = DEFAULT_MAX_FACES, posters: bool = False) -> Markup:
     """HTML for a row of 3D views, one per ``(caption, mesh)``; ``None`` shows "no surface".
 
     All views share one camera (dragging one turns them all) and one bounding box,
@@ -152,35 +136,17 @@ def viewer_figure(items: list[tuple[str, trimesh.Trimesh | None]], figure_id: st
             payloads.append(mesh_payload(None))
             captions.append(f"{caption} (no preview: the decimation failed)")
     frame = _common_frame(payloads)
-    parts = [f'<div class="mv-figure" id="{html.escape(figure_id)}" data-mv-figure '
-             f'style="{_STYLE}">',
-             f'<script type="application/json" class="mv-frame">{script_json(frame)}</script>']
-    caption_style = _CAPTION_STYLE.format(size=size)
-    for index, (caption, payload) in enumerate(zip(captions, payloads)):
-        label = html.escape(caption)
-        data = dict(payload, caption=caption)
-        poster = ""
-        if posters and not payload["empty"]:
-            poster = (f'<img class="mv-poster" src="{poster_uri(payload, frame, size)}" width="{size}" '
-                      f'height="{size}" alt="{label}" style="{_CANVAS_STYLE}">')
-        hidden = "display:none;" if poster else ""  # the viewer shows the canvas once WebGL draws
-        parts.append(
-            f'<figure class="mv-view" style="{_VIEW_STYLE}">'
-            f'<canvas class="mv-canvas" data-size="{size}" data-index="{index}" width="{size}" '
-            f'height="{size}" style="{_CANVAS_STYLE}width:{size}px;height:{size}px;{hidden}" '
-            f'role="img" aria-label="{label}" title="drag: rotate, wheel: zoom, double-click: reset">'
-            f'</canvas>{poster}'
-            f'<script type="application/json" class="mv-mesh">{script_json(data)}</script>'
-            f'<figcaption style="{caption_style}">{label}</figcaption>'
-            f'</figure>')
-    parts.append("</div>")
-    return "".join(parts)
+    views = [{"caption": caption, "data": dict(payload, caption=caption),
+              "poster": poster_uri(payload, frame, size) if posters and not payload["empty"] else ""}
+             for caption, payload in zip(captions, payloads)]
+    return render("viewer.html", figure_id=figure_id, size=size, frame=frame, views=views)
 
 
 @lru_cache(maxsize=1)
-def viewer_script() -> str:
-    """Source of the viewer, to be placed once per page inside ``<script>...</script>``."""
+def viewer_script() -> Markup:
+    """Source of the viewer, to be placed once per page inside ``<script>...</script>`` (Markup: it is
+    checked to hold nothing that could end the element)."""
     source = resources.files("benchmarks").joinpath("static/viewer.js").read_text(encoding="utf-8")
     if "</script" in source.lower() or "<!--" in source:
         raise RuntimeError("viewer.js must not contain '</script' or '<!--' (it is inlined)")
-    return source
+    return Markup(source)

@@ -1,5 +1,7 @@
 """Report statistics and HTML from synthetic rows (no reconstruction needed)."""
 
+import html
+
 import numpy as np
 import pytest
 
@@ -106,9 +108,9 @@ def test_footer_names_each_models_budget_and_sums_recorded_compute(tmp_path):
     lines = [{"kind": "train", "what": "nkf,all", "wall_s": 3600.0}, {"kind": "evaluate", "what": "t", "wall_s": 900.0}]
     (tmp_path / "compute.jsonl").write_text("\n".join(json.dumps(x) for x in lines) + '\n{"kind": "tra')
     footer = build_report(tmp_path, tmp_path / "report").read_text()
-    footer = footer[footer.index("<footer>"):]
+    footer = html.unescape(footer[footer.index("<footer>"):footer.index("</footer>")])  # the text, as read
     # each model's source: the zoo, the legacy files, or the preset's budget for the one trained here
-    assert ("model zoo (1): nkf,zoo; legacy shipped weights (1): onet,old; trained here (1) with the preset&#x27;s "
+    assert ("model zoo (1): nkf,zoo; legacy shipped weights (1): onet,old; trained here (1) with the preset's "
             "budget: training steps NKF (ours) 500, OccNet 1500, shapes per step NKF (ours) 1") in footer
     assert "{" not in footer[:footer.index("<h3>Not run")]  # no Python dict repr
     assert "1 models trained here, 0.50 h of optimiser steps" in footer

@@ -1,16 +1,19 @@
 """The embedded 3D mesh viewer of the HTML reports, and the headless-browser helper."""
+import html
 import json
 import os
+import re
 from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
+from markupsafe import Markup  # Markup + str escapes the str
 
 from benchmarks.browser import error_hook_script, find_chromium, open_page
-from benchmarks.viewer import (decimate, decode_payload, mesh_payload, script_json,
-                               viewer_figure, viewer_script)
+from benchmarks.templating import script_json
+from benchmarks.viewer import decimate, decode_payload, mesh_payload, viewer_figure, viewer_script
 
 
 class _Elements(HTMLParser):
@@ -98,7 +101,8 @@ def test_figure_escapes_captions_and_embeds_one_block_per_view():
                              figure_id='fig"1', size=150)
     assert "<script>alert" not in fragment
     assert "A &amp; B &lt;script&gt;" in fragment
-    assert 'id="fig&quot;1"' in fragment
+    ids = re.findall(r'class="mv-figure" id="([^"]*)"', fragment)  # the quote is escaped, so the attribute holds
+    assert [html.unescape(i) for i in ids] == ['fig"1']
     parsed = _parse(fragment)
     assert parsed.captions == [nasty, "plain"]
     assert [c["data-size"] for c in parsed.canvases] == ["150", "150"]
@@ -208,7 +212,7 @@ def test_dragging_one_view_turns_every_view_of_the_figure(tmp_path, chromium):
       })();
     });
     </script>"""
-    result = open_page(_page(tmp_path, figure + probe), chromium=chromium, budget_ms=5000,
+    result = open_page(_page(tmp_path, figure + Markup(probe)), chromium=chromium, budget_ms=5000,
                        wait_for="document.documentElement.dataset.changed !== undefined")
     assert result.console_errors == []
     assert result.dataset["viewersDrawn"] == "2"
