@@ -1,10 +1,13 @@
-"""Per-shape speed of Neural Splines and screened Poisson, extraction counts, metric time.
+"""Per-shape speed of Neural Splines, screened Poisson and LIG, extraction counts, metric time.
 
     python -m benchmarks.bench_methods [--dataset data/smoke] [--shapes 4] [--resolution 128]
+                                       [--lig PATH/model.pt]
 
 For a few test shapes (1k input points): per-stage seconds of each method
 (fit, field evaluation, marching cubes), coarse-to-fine versus dense field
 evaluations for Neural Splines on the first shape, and the metric suite's time.
+LIG (test-time optimisation, slow by design: its "optimisation" stage is the
+fit of its part codes) runs with the model zoo's checkpoint, or ``--lig``'s.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import torch
 
 from baselines.neural_splines import NeuralSplines
 from baselines.spsr import ScreenedPoisson
+from benchmarks.methods import build, default_checkpoint
 from benchmarks.metrics import GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.runner import list_cases
@@ -33,11 +37,16 @@ def main() -> None:
     parser.add_argument("--shapes", type=int, default=4, help="test shapes, one per category")
     parser.add_argument("--resolution", type=int, default=128)
     parser.add_argument("--no-dense", action="store_true", help="skip the (slow) dense comparison")
+    parser.add_argument("--lig", type=Path, default=default_checkpoint("lig"), help="LIG checkpoint")
     args = parser.parse_args()
     print(f"device: {provenance()['device']}")
     cases = [c for c in list_cases(args.dataset, "test") if c.shape_id.endswith("00000")][: args.shapes]
     extraction = ExtractionConfig(resolution=args.resolution)
     methods = {"ns": NeuralSplines(), "spsr": ScreenedPoisson()}
+    if args.lig.is_file():
+        methods["lig"] = build("lig", {"checkpoint": str(args.lig)})[0]
+    else:
+        print(f"LIG left out: no checkpoint at {args.lig} (nkf-bench zoo train 'lig,all,noise=0,n=1000')")
     totals: dict[str, list[dict[str, float]]] = {name: [] for name in methods}
     metric_seconds = []
     for case in cases:

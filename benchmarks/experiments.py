@@ -33,7 +33,8 @@ NOISE_LEVELS = (0.0, 0.0025, 0.005)
 SEEN = ("airplane", "lamp", "display", "rifle", "chair", "cabinet")
 UNSEEN = ("bench", "car", "loudspeaker", "sofa", "table", "telephone", "watercraft")
 FEATURE_DIMS = (8, 16, 32, 64)
-FIG9_MODELS = ("nkf", "conv_onet", "onet")  # each evaluated at every density with its 1k weights ("-1k")
+FIG9_MODELS = ("nkf", "conv_onet", "onet")
+LIG_PATCHES = (0.1, 0.2, 0.3)  # part sizes of LIG's sensitivity table (NKF's Fig. 2 shows 0.3 and 0.1)  # each evaluated at every density with its 1k weights ("-1k")
 ABLATION = "ablation"  # the ModelJob tag of the Table 5 models (trained with Preset.ablation_steps)
 
 
@@ -90,26 +91,26 @@ PRESETS: dict[str, Preset] = {
     "smoke": Preset(
         name="smoke", dataset="smoke", categories=("airplane", "chair", "table"), per_category=1, rooms=1,
         resolution=64, metric_samples=20_000, scene_points=1000,
-        steps={"nkf": 4, "conv_onet": 4, "conv_onet_pm": 4, "onet": 4},
-        batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 2},
-        lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=4,
+        steps={"nkf": 4, "conv_onet": 4, "conv_onet_pm": 4, "onet": 4, "lig": 4},
+        batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 2, "lig": 1},
+        lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4, "lig": 1e-3}, val_every=4,
         densities=(250, 1000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=1,
         shipped=True, finetune_steps={"nkf": 2, "conv_onet": 2, "conv_onet_pm": 2, "onet": 2}),
     "quick": Preset(
         name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=3, rooms=5,
         resolution=128, metric_samples=100_000, scene_points=10_000, scene_train_points=2000,
-        steps={"nkf": 500, "conv_onet": 800, "conv_onet_pm": 800, "onet": 1500},
-        batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16},
-        lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4}, val_every=50,
+        steps={"nkf": 500, "conv_onet": 800, "conv_onet_pm": 800, "onet": 1500, "lig": 800},
+        batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16, "lig": 4},
+        lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4, "lig": 1e-3}, val_every=50,
         densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet"), fig9_per_category=1,
         shipped=True, finetune_steps={"nkf": 200, "conv_onet": 200, "conv_onet_pm": 200, "onet": 300},
         ablation_steps=300),
     "full": Preset(
         name="full", dataset="full", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
         resolution=128, metric_samples=100_000, scene_points=10_000,
-        steps={"nkf": 200_000, "conv_onet": 300_000, "conv_onet_pm": 300_000, "onet": 300_000},
-        batch_shapes={"nkf": 8, "conv_onet": 32, "conv_onet_pm": 32, "onet": 64},
-        lr={"nkf": 1e-4, "conv_onet": 1e-4, "conv_onet_pm": 1e-4, "onet": 1e-4}, val_every=2000,
+        steps={"nkf": 200_000, "conv_onet": 300_000, "conv_onet_pm": 300_000, "onet": 300_000, "lig": 300_000},
+        batch_shapes={"nkf": 8, "conv_onet": 32, "conv_onet_pm": 32, "onet": 64, "lig": 32},
+        lr={"nkf": 1e-4, "conv_onet": 1e-4, "conv_onet_pm": 1e-4, "onet": 1e-4, "lig": 1e-4}, val_every=2000,
         densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=None,
         shipped=False),
 }
@@ -248,10 +249,21 @@ def _learned(label: str, method: str, job: ModelJob) -> Entry:
     return Entry(label, method, job)
 
 
+def lig_label(patch: float) -> str:
+    """The stored label of LIG reconstructing with parts of side ``patch``."""
+    return f"lig_p{patch:g}"
+
+
+def lig_entries(patches: tuple[float, ...]) -> tuple[Entry, ...]:
+    """LIG at each part size: one all-category model (as the paper's LIG), the size set at reconstruction."""
+    return tuple(Entry(lig_label(p), "lig", ModelJob("lig"), (("patch", p),)) for p in patches)
+
+
 DISPLAY_NAMES = {"spsr": "SPSR", "onet": "OccNet", "conv_onet": "Conv-OccNet", "conv_onet_pm": "Conv-OccNet*",
                  "ns": "Neural Splines", "nkf": "NKF (ours)", "nkf_weighted": "NKF weighted",
                  "nkf_chairs": "NKF chairs only", "conv_onet_walls": "Conv-OccNet (w. walls)",
-                 "conv_onet_no_walls": "Conv-OccNet (w.o. walls)"}
+                 "conv_onet_no_walls": "Conv-OccNet (w.o. walls)", "lig": "LIG",
+                 **{lig_label(p): f"LIG, parts {p:g}" for p in LIG_PATCHES}}
 
 
 def display_name(label: str) -> str:
@@ -325,10 +337,14 @@ def table3(p: Preset) -> Experiment:
     seen = tuple(c for c in SEEN if c in p.categories) or SEEN
     unseen = tuple(c for c in UNSEEN if c in p.categories)
     entries = [_learned(m, m, ModelJob(m, categories=seen)) for m in ("onet", "conv_onet", "conv_onet_pm")]
+    # LIG as the paper has it: only an all-category model exists, so its drop is n/a
+    entries += [_learned("lig", "lig", ModelJob("lig"))]
     entries += [Entry("ns", "ns"), _learned("nkf", "nkf", ModelJob("nkf", categories=seen))]
     reference = str(table1_key(0.0))  # the all-category models on the same shapes
     setting = Setting(SettingKey("table3", "unseen"), InputSpec(1000), unseen, tuple(entries), p.per_category,
                       {"train_categories": seen, "reference": reference})
+    patches = Setting(SettingKey("table3", "lig_patch"), InputSpec(1000), unseen, lig_entries(LIG_PATCHES),
+                      p.per_category, {"patches": LIG_PATCHES})
     claims = (
         Claim("unseen_small_drop", "Out of category NKF's IoU drops by about 1 % against the all-category model "
               "on the same shapes (here: by less than 2 %).", f"Table 3: {100 * paper.TABLE3['nkf']['iou'][1]:+.1f} %",
@@ -336,9 +352,16 @@ def table3(p: Preset) -> Experiment:
               threshold=-0.02),
         Claim("unseen_best", "Out of category NKF stays best, Neural Splines included.",
               _paper_pair(paper.TABLE3, "nkf", "ns"), _versus(setting, "nkf")),
+        Claim("unseen_above_lig", "Out of category NKF is above LIG, whose model saw every category.",
+              _paper_pair(paper.TABLE3, "nkf", "lig"),
+              tuple(Comparison(Cell(setting.experiment, "nkf"), Cell(setting.experiment, "lig"), m)
+                    for m in CLAIM_METRICS)),
     )
     return Experiment("table3", "Out-of-category generalisation: trained on 6 categories, tested on the other 7",
-                      (setting,), claims)
+                      (setting, patches), claims,
+                      ("LIG is our implementation from its paper's description (baselines/lig.py), trained by our "
+                       "trainer on our data; its Table 3 row uses the part size it was trained with, and the "
+                       "sensitivity table sets the size at reconstruction.",))
 
 
 def table4(p: Preset) -> Experiment:
@@ -446,8 +469,19 @@ def inputs(p: Preset) -> Experiment:
                                      "surface samples with true normals.",))
 
 
+def fig2(p: Preset) -> Experiment:
+    """The paper's Fig. 2 in pictures: one partial cloud, completed by a data-free method (NS), the completion
+    models (Conv-OccNet, NKF: Table 2's) and a test-time optimisation at two part sizes (LIG 0.3 and 0.1)."""
+    entries = (Entry("ns", "ns"), _learned("conv_onet", "conv_onet", ModelJob("conv_onet", partial=True)),
+               *lig_entries((0.3, 0.1)), _learned("nkf", "nkf", ModelJob("nkf", partial=True)))
+    category = "watercraft" if "watercraft" in p.categories else p.categories[0]
+    setting = Setting(SettingKey("fig2", "partial"), InputSpec(1000, partial=True), (category,), entries, 1)
+    return Experiment("fig2", "Fig. 2: a partial cloud completed by a data-free, a feed-forward, a local "
+                      "test-time-optimisation method and NKF", (setting,))
+
+
 BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "table4": table4, "table5": table5,
-            "table6": table6, "fig9": fig9, "weighted": weighted, "inputs": inputs}
+            "table6": table6, "fig9": fig9, "fig2": fig2, "weighted": weighted, "inputs": inputs}
 # Table 7 (timings) is read from the stored rows of Tables 1 and 4; it needs no run of its own.
 NAMES = (*BUILDERS, "table7")
 

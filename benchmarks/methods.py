@@ -64,13 +64,18 @@ METHODS: Registry[MethodSpec] = Registry("method")
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """A trainable model: its config dataclass, constructor, and the default L1 surface weight."""
+    """A trainable model: its config dataclass, constructor, and the default L1 surface weight.
+
+    method_config: the config of the method that reconstructs with it (nkf.learned.LearnedMethodConfig
+    unless given; LIG's adds the part size and the fitting steps).
+    """
 
     name: str
     config_type: type
     build: Callable[[Any], Any]
     l1_weight: float
     description: str
+    method_config: type | None = None
 
 
 MODELS: Registry[ModelSpec] = Registry("model")
@@ -97,6 +102,7 @@ def _spsr(config):
 
 
 def _register_builtin() -> None:
+    from baselines.lig import LIG, LIGConfig, LIGMethodConfig
     from baselines.neural_splines import NeuralSplinesConfig
     from baselines.occnet import ConvOccNet, ConvOccNetConfig, OccNet, OccNetConfig
     from baselines.spsr import SPSRConfig
@@ -111,12 +117,15 @@ def _register_builtin() -> None:
     MODELS.add("conv_onet_pm", ModelSpec(
         "conv_onet_pm", ConvOccNetConfig, lambda c: ConvOccNet(dataclasses.replace(c, plus_minus=True)), 0.0,
         "Conv-OccNet* (encoder also sees the +/- points)"))
+    MODELS.add("lig", ModelSpec("lig", LIGConfig, LIG, 0.0,
+                                "Local Implicit Grids: a part autoencoder's decoder, codes fitted at test time",
+                                LIGMethodConfig))
     for spec in (MODELS[n] for n in MODELS.names()):
         def factory(config, spec=spec):
             return LearnedMethod(spec.name, spec.build, spec.config_type, config)
 
         def default_config(spec=spec):
-            return LearnedMethodConfig(checkpoint=str(default_checkpoint(spec.name)))
+            return (spec.method_config or LearnedMethodConfig)(checkpoint=str(default_checkpoint(spec.name)))
 
         METHODS.add(spec.name, MethodSpec(spec.name, default_config, factory, spec.description))
 

@@ -197,19 +197,26 @@ def section_table3(definition: Experiment, groups: Groups, page: Page) -> Markup
     cats = {r.category for rows in exp.values() for r in rows}
     rows = []
     cases = common_cases(exp, labels)
-    for lab in labels:
+    for entry in setting.entries:
+        lab = entry.label
         ours = _mean(cases.get(lab, []), "iou")
         base = _mean([r for r in all_cat.get(lab, []) if r.category in cats], "iou")
         paper_iou, paper_change = paper.TABLE3.get(lab, {}).get("iou", (None, None))
+        seen_all = entry.job is not None and not entry.job.categories  # LIG: trained on every category
         rows.append({"name": name(lab), "ours": ours, "base": base, "paper_iou": paper_iou,
-                     "paper_change": paper_change,
+                     "paper_change": paper_change, "seen_all": seen_all,
                      "change": (ours - base) / base if np.isfinite(base) and base > 0 else float("nan")})
     ref = {m: {k: v[0] for k, v in paper.TABLE3[m].items()} for m in paper.TABLE3}
-    return (sections().out_of_category(rows)
+    body = (sections().out_of_category(rows)
             + method_table(exp, labels, TABLE_METRICS, ref, "all metrics on the unseen categories")
             + sections().out_of_category_note(setting.params["train_categories"],
                                               [c for c in setting.categories if c in cats])
             + viewers(exp, labels, page))
+    patches = next((s for s in definition.settings if "patches" in s.params), None)
+    if patches is not None and groups.get(patches.experiment):
+        body += method_table(groups[patches.experiment], patches.labels, TABLE_METRICS, None,
+                             "LIG's sensitivity to its part size (one model; the size is set at reconstruction)")
+    return body
 
 
 def section_table4(definition: Experiment, groups: Groups, page: Page) -> Markup:
@@ -276,6 +283,18 @@ def section_inputs(definition: Experiment, groups: Groups, page: Page) -> Markup
     if scan is not None:
         parts += sections().scan_note(scan.params["scan"]) + viewers(groups[scan.experiment], scan.labels, page)
     return parts + sections().normals_note()
+
+
+def section_fig2(definition: Experiment, groups: Groups, page: Page) -> Markup:
+    setting = definition.settings[0]
+    exp = groups.get(setting.experiment)
+    if not exp:
+        return _absent(page, "Fig. 2 (one partial cloud, four kinds of method)")
+    return viewers(exp, setting.labels, page) + tables().note(
+        "Neural Splines respects the points but has no prior to complete the missing half; Conv-OccNet and NKF "
+        "are Table 2's completion models; LIG fits its part codes to the points at test time, with parts of "
+        "0.3 and 0.1 (the paper's Fig. 2 shows LIG's sensitivity to this size).") + method_table(
+        exp, setting.labels, TABLE_METRICS, None, "this shape's metrics")
 
 
 def section_table7(sources: Sequence[tuple[str, Setting, str]], groups: Groups, page: Page) -> Markup:
@@ -424,6 +443,7 @@ SECTIONS: dict[str, tuple[str, Callable[[Experiment, Groups, Page], str]]] = {
     "table5": ("Table 5 — ablation", section_table5),
     "table6": ("Table 6 — chairs-only model", section_table6),
     "fig9": ("Figure 9 — input density", section_fig9),
+    "fig2": ("Figure 2 — completing one partial cloud", section_fig2),
     "weighted": ("Weighted kernel ridge regression under noise", section_weighted),
     "inputs": ("Beyond the paper — estimated normals and virtual scans", section_inputs),
 }

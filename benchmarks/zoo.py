@@ -72,6 +72,7 @@ RECIPES: dict[str, Recipe] = {
     "conv_onet": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
     "conv_onet_pm": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
     "onet": Recipe(steps=4000, batch_shapes=32, lr=5e-4, warmup=200, ema=0.998, val_every=500, n_volume=2048),
+    "lig": Recipe(steps=3000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
 }
 
 # Fine-tunes start from converged weights: a lower peak step size, a short warm-up and a faster EMA

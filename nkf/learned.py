@@ -92,7 +92,11 @@ class LearnedMethod:
         if meta.get("model") != name:
             raise InputError(f"{path}: holds a {meta.get('model')!r} model, not {name!r}")
         self.meta = meta
-        self.model = build(config_from_dict(config_type, meta["model_config"]))
+        model_config = config_from_dict(config_type, meta["model_config"])
+        # fields the method's config shares with the model's replace the trained values where set (LIG's patch)
+        shared = {f.name for f in dataclasses.fields(model_config)} & {f.name for f in dataclasses.fields(config)}
+        overrides = {k: getattr(config, k) for k in sorted(shared) if getattr(config, k)}
+        self.model = build(dataclasses.replace(model_config, **overrides) if overrides else model_config)
         self.model.load_state_dict(state["model"])
         self.model.eval()
         self.device = resolve_device(config.device)

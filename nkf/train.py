@@ -199,15 +199,19 @@ def loss_of(model: nn.Module, batch: Batch, l1_weight: float) -> tuple[torch.Ten
 @torch.no_grad()
 def validation_iou(model: nn.Module, cache: ShapeCache, names: list[str], config: TrainConfig,
                    device: torch.device, n_queries: int = 20_000) -> float:
-    """Mean IoU of the sign of the logits on each validation shape's uniform points (no meshing)."""
+    """Mean IoU of the sign of the logits on each validation shape's uniform points (no meshing).
+
+    A model whose reconstruction is slow by design (LIG's test-time optimisation) may offer a cheaper
+    ``validation_field(points, normals)``, which is then what validation measures."""
     model.eval()
+    make_field = getattr(model, "validation_field", model.field)
     ious = []
     spec = InputSpec(n_points=config.n_points, noise=config.noise, partial=config.partial, seed=12345)
     for name in names:
         shape = cache[name]
         cloud = shape_input(shape.surface_points, shape.surface_normals, name, spec)
-        field = model.field(torch.as_tensor(cloud.points, dtype=torch.float32, device=device),
-                            torch.as_tensor(cloud.normals, dtype=torch.float32, device=device))
+        field = make_field(torch.as_tensor(cloud.points, dtype=torch.float32, device=device),
+                           torch.as_tensor(cloud.normals, dtype=torch.float32, device=device))
         queries = torch.as_tensor(shape.uniform_points[:n_queries], device=device)
         inside = (field(queries) < 0).cpu().numpy()
         ious.append(occupancy.iou(inside, shape.uniform_occupancy[:n_queries]))

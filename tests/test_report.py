@@ -132,6 +132,32 @@ def test_table3_drop_claim_pairs_the_unseen_model_with_the_all_category_one(tmp_
     assert f"class='{verdict} budget-limited'" in claim[:claim.index("</tr>")]
 
 
+def test_table3_gives_lig_no_drop_and_its_part_sizes_a_table_and_fig2_its_views(tmp_path):
+    with ResultStore(tmp_path / "results.sqlite") as store:
+        for i in range(3):
+            for method, iou in (("nkf", 0.9), ("lig", 0.6), ("ns", 0.85)):
+                store.put(_row("table3/unseen", method, "sofa", f"s{i}", iou))
+            store.put(_row("table1/noise=0", "nkf", "sofa", f"s{i}", 0.92))
+            for patch, iou in (("0.1", 0.5), ("0.2", 0.6), ("0.3", 0.4)):
+                store.put(_row("table3/lig_patch", f"lig_p{patch}", "sofa", f"s{i}", iou))
+        store.put(_row("fig2/partial", "lig_p0.1", "watercraft", "s0", 0.3))
+        store.put(_row("fig2/partial", "nkf", "watercraft", "s0", 0.8))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    table3 = text[text.index("<section id='table3'>"):]
+    table3 = table3[:table3.index("</section>")]
+    lig = table3[table3.index("<tr><th>LIG</th>"):]
+    assert lig.startswith("<tr><th>LIG</th><td>0.600</td><td>–</td><td>n/a: trained on every category</td>")
+    assert "<td class='paper'>0.518</td><td class='paper'>n/a</td>" in lig[:lig.index("</tr>")]
+    nkf = table3[table3.index("<tr><th>NKF (ours)</th>"):]
+    assert "<td>0.900</td><td>0.920</td><td>-2.2 %</td>" in nkf
+    sizes = table3[table3.index("part size"):]
+    assert [sizes.index(f"LIG, parts {p}") > 0 for p in ("0.1", "0.2", "0.3")] == [True] * 3
+    claim = text[text.index("id='claim-unseen_above_lig'"):]
+    assert "NKF (ours) vs LIG" in claim[:claim.index("</tr>")]
+    fig2 = text[text.index("<section id='fig2'>"):]
+    assert "LIG, parts 0.1" in fig2[:fig2.index("</section>")]
+
+
 def test_models_section_labels_sources_budgets_and_plots_validation_against_cpu_hours(tmp_path):
     import json
 

@@ -17,8 +17,8 @@ from data_gen.shapefiles import SampleConfig
 
 TINY = dataclasses.replace(
     PRESETS["smoke"], name="tiny", dataset="tiny", categories=("chair", "table"), resolution=32,
-    metric_samples=5000, steps={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 1},
-    batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 1}, val_every=1, densities=(250, 1000),
+    metric_samples=5000, steps={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 1, "lig": 1},
+    batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 1, "lig": 1}, val_every=1, densities=(250, 1000),
     data_config=DatasetConfig(categories=("chair", "table"), objects=SplitCounts(1, 1, 1), rooms=SplitCounts(1, 1, 1),
                               samples=SampleConfig(n_surface=20_000, n_uniform=20_000, n_near=20_000)))
 

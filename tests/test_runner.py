@@ -61,6 +61,7 @@ def tiny_checkpoints(tmp_path, dataset) -> dict[str, dict]:
 
 def test_every_registered_method_runs_on_a_tiny_shape(tmp_path, tiny_dataset, tiny_train_dataset):
     learned = tiny_checkpoints(tmp_path, tiny_train_dataset)
+    learned["lig"]["fit_steps"] = 10  # its test-time fit, kept short
     methods = {name: learned.get(name, {}) for name in METHODS.names()}
     config = _config(tmp_path, tiny_dataset, methods=methods, categories=("chair",))
     summary = run(config)
@@ -69,7 +70,7 @@ def test_every_registered_method_runs_on_a_tiny_shape(tmp_path, tiny_dataset, ti
         rows = store.rows()
     assert {r.method for r in rows} == set(METHODS.names())
     for row in rows:
-        if row.method in ("onet", "conv_onet", "conv_onet_pm") and row.status != "ok":
+        if row.method in ("onet", "conv_onet", "conv_onet_pm", "lig") and row.status != "ok":
             # two training steps leave an occupancy decoder predicting "outside" everywhere
             assert "empty mesh" in row.error
             continue
