@@ -42,6 +42,7 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from torch import nn
 
+from baselines.occnet import mlp
 from data_gen.frame import BOX_HALF
 from nkf.constraints import offset_constraints
 from nkf.learned import LearnedMethodConfig
@@ -119,14 +120,6 @@ class PartGrid:
         return index, local, weight
 
 
-def _mlp(cin: int, hidden: int, layers: int, cout: int) -> nn.Sequential:
-    mods: list[nn.Module] = [nn.Linear(cin, hidden), nn.ReLU()]
-    for _ in range(layers - 1):
-        mods += [nn.Linear(hidden, hidden), nn.ReLU()]
-    mods.append(nn.Linear(hidden, cout))
-    return nn.Sequential(*mods)
-
-
 def empty_sides(grid: PartGrid, occupied: np.ndarray, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """For each part (count,), True where an empty part counts as inside (see the module's docstring)."""
     shape = (grid.size,) * 3
@@ -150,9 +143,9 @@ class LIG(nn.Module):
         self.config = config
         self.grid = PartGrid.of(config.patch)
         h = config.hidden
-        self.decoder = _mlp(config.latent + 3, h, config.layers, 1)
-        self.point_net = _mlp(6, h, 2, h)  # per (point, part): local coordinates and normal
-        self.code_net = _mlp(h, h, 1, config.latent)  # the max-pooled part feature to its code
+        self.decoder = mlp(config.latent + 3, h, config.layers, 1)
+        self.point_net = mlp(6, h, 2, h)  # per (point, part): local coordinates and normal
+        self.code_net = mlp(h, h, 1, config.latent)  # the max-pooled part feature to its code
         self.empty = nn.Parameter(torch.zeros(2, config.latent))  # codes of empty parts: [outside, inside]
         self.last_timings: dict[str, float] = {}
 

@@ -24,11 +24,12 @@ from nkf.constraints import offset_constraints
 from nkf.model import TrainOutputs
 
 
-def _mlp(cin: int, hidden: int, layers: int) -> nn.Sequential:
+def mlp(cin: int, hidden: int, layers: int, cout: int = 1) -> nn.Sequential:
+    """``layers`` ReLU layers of width ``hidden`` from ``cin`` inputs, then a linear map to ``cout``."""
     mods: list[nn.Module] = [nn.Linear(cin, hidden), nn.ReLU()]
     for _ in range(layers - 1):
         mods += [nn.Linear(hidden, hidden), nn.ReLU()]
-    mods.append(nn.Linear(hidden, 1))
+    mods.append(nn.Linear(hidden, cout))
     return nn.Sequential(*mods)
 
 
@@ -114,7 +115,7 @@ class ConvOccNet(_OccupancyModel):
                                          "backbone": BackboneConfig(**{**config.backbone.__dict__, "extra_inputs": 1})})
         self.config = config
         self.backbone = Backbone(config.backbone)
-        self.decoder = _mlp(3 + config.backbone.features, config.hidden, config.layers)
+        self.decoder = mlp(3 + config.backbone.features, config.hidden, config.layers)
 
     def encode(self, points, normals):
         if not self.config.plus_minus:
