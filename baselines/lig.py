@@ -148,6 +148,7 @@ class LIG(nn.Module):
         self.code_net = mlp(h, h, 1, config.latent)  # the max-pooled part feature to its code
         self.empty = nn.Parameter(torch.zeros(2, config.latent))  # codes of empty parts: [outside, inside]
         self.last_timings: dict[str, float] = {}
+        self.last_objective: list[float] = []  # fit_codes' objective of the last reconstruction, step by step
 
     # ---- the blended decoder --------------------------------------------------------------------------
 
@@ -196,16 +197,18 @@ class LIG(nn.Module):
         codes = self.code_net(torch.where(occupied[:, None], pooled, torch.zeros_like(pooled)))
         return torch.where(occupied[:, None], codes, torch.zeros_like(codes)), occupied
 
+    def encoded_codes(self, points: torch.Tensor, normals: torch.Tensor) -> torch.Tensor:
+        """Every part's code (count, latent): the encoder's where the cloud fills it, else an empty code."""
+        codes, occupied = self.encode(points, normals)
+        return self.with_empty_codes(codes, occupied, points, normals)
+
     def training_outputs(self, points, normals, volume, surface) -> TrainOutputs:
         """Occupancy logits at the volume points through the encoder's codes; no surface term."""
-        codes, occupied = self.encode(points, normals)
-        codes = self.with_empty_codes(codes, occupied, points, normals)
-        return TrainOutputs(self.decode(codes, volume), surface.new_zeros(len(surface)))
+        return TrainOutputs(self.decode(self.encoded_codes(points, normals), volume), surface.new_zeros(len(surface)))
 
     def validation_field(self, points: torch.Tensor, normals: torch.Tensor):
         """The autoencoder's field (encoder codes, no optimisation): f = -logit."""
-        codes, occupied = self.encode(points, normals)
-        codes = self.with_empty_codes(codes, occupied, points, normals)
+        codes = self.encoded_codes(points, normals)
         return lambda queries: -self.decode(codes, queries)
 
     # ---- reconstruction: test-time optimisation of the codes ------------------------------------------
@@ -218,6 +221,8 @@ class LIG(nn.Module):
         rows = occupied.nonzero()[:, 0]
         constraints = offset_constraints(points, normals, c.epsilon, include_surface=False)
         target = (constraints.labels < 0).to(points.dtype)  # occupancy: 1 at the -epsilon (inside) points
+        queries = torch.cat([constraints.points, points])  # one decode: the +/- points, then the cloud itself
+        offsets = len(constraints.points)
         with torch.no_grad():  # empty parts keep their outside / inside code; occupied ones start at 0
             base = self.with_empty_codes(points.new_zeros((self.grid.count, c.latent)), occupied, points, normals)
         free = points.new_zeros((len(rows), c.latent)).requires_grad_(True)
@@ -226,8 +231,9 @@ class LIG(nn.Module):
         with torch.enable_grad():
             for step in range(c.fit_steps + 1):
                 codes = base.index_put((rows,), free)
-                loss = (nn.functional.binary_cross_entropy_with_logits(self.decode(codes, constraints.points), target)
-                        + c.surface_weight * self.decode(codes, points).abs().mean()
+                logits = self.decode(codes, queries)
+                loss = (nn.functional.binary_cross_entropy_with_logits(logits[:offsets], target)
+                        + c.surface_weight * logits[offsets:].abs().mean()
                         + c.prior * free.pow(2).mean())
                 history.append(float(loss.detach()))
                 if step == c.fit_steps:
