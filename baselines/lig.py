@@ -79,10 +79,13 @@ class LIGConfig:
 class LIGMethodConfig(LearnedMethodConfig):
     """LIG as a method: the checkpoint and device, and what reconstruction may change in the trained
     model's config.  patch: part size (0: the trained one; the decoder reads coordinates scaled to the
-    part, so one model runs at any size, as in NKF's Fig. 2); fit_steps: optimisation steps (0: the model's)."""
+    part, so one model runs at any size, as in NKF's Fig. 2); fit_steps, fit_lr, prior: the optimisation's
+    steps, step size and latent-prior weight (0: the model's)."""
 
     patch: float = 0.0
     fit_steps: int = 0
+    fit_lr: float = 0.0
+    prior: float = 0.0
 
 
 @dataclass(frozen=True)
