@@ -63,6 +63,9 @@ class Preset:
         measure; jobs on other categories never start from weights that saw their test categories).
     ablation_steps: training steps of each of the eight Table 5 models, when not ``steps['nkf']`` (they are
         compared with each other only, so a smaller equal budget keeps the comparison fair).
+    lig_fit_steps: Adam steps of LIG's test-time fit (0: the trained model's, 200).  On the zoo's validation
+        shapes (one per category) the fit gained 0.655 -> 0.698 -> 0.721 IoU from 100 to 200 to 400 steps, at
+        6, 10 and 20 s a shape on one thread (checkpoints/README.md).
     """
 
     name: str
@@ -85,6 +88,7 @@ class Preset:
     finetune_steps: dict[str, int] | None = None
     ablation_steps: int | None = None
     scene_train_points: int | None = None
+    lig_fit_steps: int = 0
 
 
 PRESETS: dict[str, Preset] = {
@@ -104,7 +108,7 @@ PRESETS: dict[str, Preset] = {
         lr={"nkf": 1e-3, "conv_onet": 1e-3, "conv_onet_pm": 1e-3, "onet": 5e-4, "lig": 1e-3}, val_every=50,
         densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet"), fig9_per_category=1,
         shipped=True, finetune_steps={"nkf": 200, "conv_onet": 200, "conv_onet_pm": 200, "onet": 300},
-        ablation_steps=300),
+        ablation_steps=300, lig_fit_steps=400),
     "full": Preset(
         name="full", dataset="full", categories=SHAPENET_CATEGORIES, per_category=None, rooms=None,
         resolution=128, metric_samples=100_000, scene_points=10_000,
@@ -112,7 +116,7 @@ PRESETS: dict[str, Preset] = {
         batch_shapes={"nkf": 8, "conv_onet": 32, "conv_onet_pm": 32, "onet": 64, "lig": 32},
         lr={"nkf": 1e-4, "conv_onet": 1e-4, "conv_onet_pm": 1e-4, "onet": 1e-4, "lig": 1e-4}, val_every=2000,
         densities=(250, 500, 1000, 2000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=None,
-        shipped=False),
+        shipped=False, lig_fit_steps=400),
 }
 
 
@@ -254,9 +258,14 @@ def lig_label(patch: float) -> str:
     return f"lig_p{patch:g}"
 
 
-def lig_entries(patches: tuple[float, ...]) -> tuple[Entry, ...]:
+def lig_fit(p: Preset) -> tuple[tuple[str, Any], ...]:
+    """LIG's reconstruction overrides under ``p``: its test-time fit's steps where the preset sets them."""
+    return (("fit_steps", p.lig_fit_steps),) if p.lig_fit_steps else ()
+
+
+def lig_entries(p: Preset, patches: tuple[float, ...]) -> tuple[Entry, ...]:
     """LIG at each part size: one all-category model (as the paper's LIG), the size set at reconstruction."""
-    return tuple(Entry(lig_label(p), "lig", ModelJob("lig"), (("patch", p),)) for p in patches)
+    return tuple(Entry(lig_label(size), "lig", ModelJob("lig"), (("patch", size), *lig_fit(p))) for size in patches)
 
 
 DISPLAY_NAMES = {"spsr": "SPSR", "onet": "OccNet", "conv_onet": "Conv-OccNet", "conv_onet_pm": "Conv-OccNet*",
@@ -338,12 +347,12 @@ def table3(p: Preset) -> Experiment:
     unseen = tuple(c for c in UNSEEN if c in p.categories)
     entries = [_learned(m, m, ModelJob(m, categories=seen)) for m in ("onet", "conv_onet", "conv_onet_pm")]
     # LIG as the paper has it: only an all-category model exists, so its drop is n/a
-    entries += [_learned("lig", "lig", ModelJob("lig"))]
+    entries += [Entry("lig", "lig", ModelJob("lig"), lig_fit(p))]
     entries += [Entry("ns", "ns"), _learned("nkf", "nkf", ModelJob("nkf", categories=seen))]
     reference = str(table1_key(0.0))  # the all-category models on the same shapes
     setting = Setting(SettingKey("table3", "unseen"), InputSpec(1000), unseen, tuple(entries), p.per_category,
                       {"train_categories": seen, "reference": reference})
-    patches = Setting(SettingKey("table3", "lig_patch"), InputSpec(1000), unseen, lig_entries(LIG_PATCHES),
+    patches = Setting(SettingKey("table3", "lig_patch"), InputSpec(1000), unseen, lig_entries(p, LIG_PATCHES),
                       p.per_category, {"patches": LIG_PATCHES})
     claims = (
         Claim("unseen_small_drop", "Out of category NKF's IoU drops by about 1 % against the all-category model "
@@ -473,7 +482,7 @@ def fig2(p: Preset) -> Experiment:
     """The paper's Fig. 2 in pictures: one partial cloud, completed by a data-free method (NS), the completion
     models (Conv-OccNet, NKF: Table 2's) and a test-time optimisation at two part sizes (LIG 0.3 and 0.1)."""
     entries = (Entry("ns", "ns"), _learned("conv_onet", "conv_onet", ModelJob("conv_onet", partial=True)),
-               *lig_entries((0.3, 0.1)), _learned("nkf", "nkf", ModelJob("nkf", partial=True)))
+               *lig_entries(p, (0.3, 0.1)), _learned("nkf", "nkf", ModelJob("nkf", partial=True)))
     category = "watercraft" if "watercraft" in p.categories else p.categories[0]
     setting = Setting(SettingKey("fig2", "partial"), InputSpec(1000, partial=True), (category,), entries, 1)
     return Experiment("fig2", "Fig. 2: a partial cloud completed by a data-free, a feed-forward, a local "

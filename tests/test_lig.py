@@ -1,4 +1,6 @@
 """LIG: the blended part decoder against a naive reference, the empty parts' sides, the test-time fit."""
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -95,3 +97,31 @@ def test_training_outputs_give_one_logit_per_volume_point_and_gradients_reach_th
 def test_patch_size_is_checked():
     with pytest.raises(ValueError, match="patch"):
         LIGConfig(patch=0.0)
+
+
+def test_reconstruction_settings_override_the_trained_ones(tmp_path):
+    from benchmarks.methods import build
+
+    trained = LIGConfig(patch=0.2, hidden=16, layers=2)
+    path = tmp_path / "lig.pt"
+    torch.save({"model": LIG(trained).state_dict(),
+                "meta": {"model": "lig", "model_config": dataclasses.asdict(trained)}}, path)
+    method, _ = build("lig", {"checkpoint": str(path), "patch": 0.3, "fit_steps": 7, "prior": 0.5})
+    config = method.model.config
+    assert (config.patch, config.fit_steps, config.prior, config.fit_lr) == (0.3, 7, 0.5, trained.fit_lr)
+    assert method.model.grid == PartGrid.of(0.3)
+    method, _ = build("lig", {"checkpoint": str(path)})  # 0: as trained
+    assert method.model.config == trained
+
+
+def test_the_presets_set_ligs_fit_in_every_lig_entry():
+    from benchmarks.experiments import PRESETS, fig2, table3
+
+    def lig(preset):
+        return {e.label: dict(e.overrides) for experiment in (table3(preset), fig2(preset))
+                for s in experiment.settings for e in s.entries if e.method == "lig"}
+
+    quick = lig(PRESETS["quick"])
+    assert quick["lig"] == {"fit_steps": PRESETS["quick"].lig_fit_steps} and PRESETS["quick"].lig_fit_steps > 0
+    assert quick["lig_p0.1"] == {"patch": 0.1, "fit_steps": PRESETS["quick"].lig_fit_steps}
+    assert lig(PRESETS["smoke"])["lig"] == {}  # the smoke model's own
