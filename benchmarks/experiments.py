@@ -370,7 +370,8 @@ def table3(p: Preset) -> Experiment:
                       (setting, patches), claims,
                       ("LIG is our implementation from its paper's description (baselines/lig.py), trained by our "
                        "trainer on our data; its Table 3 row uses the part size it was trained with, and the "
-                       "sensitivity table sets the size at reconstruction.",))
+                       "sensitivity table sets the size at reconstruction.  Its test-time fit runs a fixed number of "
+                       "Adam steps (the preset's lig_fit_steps, chosen on validation shapes), not to convergence.",))
 
 
 def table4(p: Preset) -> Experiment:
