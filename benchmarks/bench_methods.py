@@ -7,7 +7,8 @@ For a few test shapes (1k input points): per-stage seconds of each method
 (fit, field evaluation, marching cubes), coarse-to-fine versus dense field
 evaluations for Neural Splines on the first shape, and the metric suite's time.
 LIG (test-time optimisation, slow by design: its "optimisation" stage is the
-fit of its part codes) runs with the model zoo's checkpoint, or ``--lig``'s.
+fit of its part codes, run for the quick preset's ``lig_fit_steps``) runs with the model zoo's checkpoint,
+or ``--lig``'s.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import torch
 from baselines.neural_splines import NeuralSplines
 from baselines.spsr import ScreenedPoisson
 from benchmarks.methods import build, default_checkpoint
+from benchmarks.experiments import PRESETS
 from benchmarks.metrics import GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.runner import list_cases
@@ -29,6 +31,8 @@ from data_gen import occupancy
 from data_gen.inputs import InputSpec, shape_input
 from data_gen.shapefiles import load_shape
 from nkf.extraction import ExtractionConfig, extract_mesh
+
+TOP_STAGES = ("fit", "evaluation", "marching_cubes")  # a reconstruction's stages; the others are parts of "fit"
 
 
 def main() -> None:
@@ -44,7 +48,8 @@ def main() -> None:
     extraction = ExtractionConfig(resolution=args.resolution)
     methods = {"ns": NeuralSplines(), "spsr": ScreenedPoisson()}
     if args.lig.is_file():
-        methods["lig"] = build("lig", {"checkpoint": str(args.lig)})[0]
+        # the test-time fit as the quick and full reproductions run it
+        methods["lig"] = build("lig", {"checkpoint": str(args.lig), "fit_steps": PRESETS["quick"].lig_fit_steps})[0]
     else:
         print(f"LIG left out: no checkpoint at {args.lig} (nkf-bench zoo train 'lig,all,noise=0,n=1000')")
     totals: dict[str, list[dict[str, float]]] = {name: [] for name in methods}
@@ -67,8 +72,8 @@ def main() -> None:
     for name, rows in totals.items():
         keys = sorted({k for r in rows for k in r})
         means = {k: float(np.mean([r.get(k, 0.0) for r in rows])) for k in keys}
-        print(f"  {name:5s} " + ", ".join(f"{k} {v:.2f}" for k, v in means.items())
-              + f", total {sum(means.values()):.2f}")
+        total = sum(v for k, v in means.items() if k in TOP_STAGES)  # the model's own stages lie within "fit"
+        print(f"  {name:5s} " + ", ".join(f"{k} {v:.2f}" for k, v in means.items()) + f", total {total:.2f}")
     print(f"  metric suite: {np.mean(metric_seconds):.2f} s per shape (target <= 1 s)")
 
     if not args.no_dense and cases:
