@@ -225,7 +225,7 @@ class LIG(nn.Module):
         constraints = offset_constraints(points, normals, c.epsilon, include_surface=False)
         target = (constraints.labels < 0).to(points.dtype)  # occupancy: 1 at the -epsilon (inside) points
         queries = torch.cat([constraints.points, points])  # one decode: the +/- points, then the cloud itself
-        offsets = len(constraints.points)
+        split = len(constraints.points)
         with torch.no_grad():  # empty parts keep their outside / inside code; occupied ones start at 0
             base = self.with_empty_codes(points.new_zeros((self.grid.count, c.latent)), occupied, points, normals)
         free = points.new_zeros((len(rows), c.latent)).requires_grad_(True)
@@ -235,8 +235,8 @@ class LIG(nn.Module):
             for step in range(c.fit_steps + 1):
                 codes = base.index_put((rows,), free)
                 logits = self.decode(codes, queries)
-                loss = (nn.functional.binary_cross_entropy_with_logits(logits[:offsets], target)
-                        + c.surface_weight * logits[offsets:].abs().mean()
+                loss = (nn.functional.binary_cross_entropy_with_logits(logits[:split], target)
+                        + c.surface_weight * logits[split:].abs().mean()
                         + c.prior * free.pow(2).mean())
                 history.append(float(loss.detach()))
                 if step == c.fit_steps:

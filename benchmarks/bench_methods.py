@@ -22,8 +22,8 @@ import torch
 
 from baselines.neural_splines import NeuralSplines
 from baselines.spsr import ScreenedPoisson
-from benchmarks.methods import build, default_checkpoint
 from benchmarks.experiments import PRESETS
+from benchmarks.methods import build, default_checkpoint
 from benchmarks.metrics import GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.runner import list_cases
