@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from data_gen import cli as datagen_cli
+from data_gen import cluster
 from data_gen.scanner import ScanSpec
 
 
@@ -91,6 +92,7 @@ def add_run_parser(commands: argparse._SubParsersAction) -> None:
     run.add_argument("--results", type=Path, default=Path("results/results.sqlite"), help="SQLite results file")
     run.add_argument("--meshes-out", type=Path, default=Path("results/meshes"), help="where meshes are written")
     run.add_argument("--metric-samples", type=int, default=100_000, help="points sampled per surface")
+    cluster.add_arguments(run)
     run.set_defaults(handler=run_benchmark)
 
 
@@ -102,11 +104,17 @@ def add_train_parser(commands: argparse._SubParsersAction) -> None:
         description="Train a model with one shape per step and inputs drawn fresh from the stored surface "
                     "samples. Writes OUT/last.pt (resumable: rerun the same command after an interruption), "
                     "OUT/model.pt (for `run --set MODEL.checkpoint=OUT/model.pt`), history.csv and curves.png.",
-        epilog="example:\n  nkf-bench train --model nkf --dataset data/quick --out runs/nkf --steps 1500",
+        epilog="examples:\n  nkf-bench train --model nkf --dataset data/quick --out runs/nkf --steps 1500\n"
+               "  torchrun --nproc_per_node=2 -m benchmarks.cli train --model nkf --dataset data/quick "
+               "--out runs/nkf --batch-shapes 8 --threads 1\n"
+               "(under torchrun the --batch-shapes shapes of each step are shared between the ranks)",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    train.add_argument("--model", required=True, choices=MODELS.names())
-    train.add_argument("--dataset", type=Path, required=True)
-    train.add_argument("--out", type=Path, required=True, help="run folder")
+    train.add_argument("--model", choices=MODELS.names(), help="the model to train (required without --spec)")
+    train.add_argument("--dataset", type=Path, help="dataset folder (required without --spec)")
+    train.add_argument("--out", type=Path, help="run folder (required without --spec)")
+    train.add_argument("--spec", type=Path, metavar="FILE",
+                       help="train the run a train.json describes (what `reproduce --train-launcher` hands over); "
+                            "the other settings are ignored")
     train.add_argument("--categories", help="comma-separated training categories (default: every object category)")
     train.add_argument("--steps", type=int, default=2000)
     train.add_argument("--batch-shapes", type=int, default=1, help="shapes per optimiser step")
@@ -144,8 +152,13 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     from benchmarks.methods import MODELS
     from nkf.learned import config_with_overrides
-    from nkf.train import TrainConfig, train
+    from nkf.train import TrainConfig
 
+    if args.spec is not None:
+        return _train_from_spec(args)
+    missing = [flag for flag in ("model", "dataset", "out") if getattr(args, flag) is None]
+    if missing:
+        parser.error(f"train: --{', --'.join(missing)} required (or --spec FILE)")
     spec = MODELS[args.model]
     overrides = {}
     for item in args.set:
@@ -178,15 +191,42 @@ def run_train(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         return tqdm(steps, total=total, initial=start, desc=f"train {args.model}", unit="step",
                     disable=args.no_progress)
 
+    return _train_and_report(model, args.model, model_config, config, args.out, progress)
+
+
+def _train_and_report(model, name: str, model_config, config, out: Path, progress=None) -> int:
+    """Train, then print (on rank 0 only, under torchrun) where the model went; 2 for bad settings or data."""
+    from nkf.parallel import launched
+    from nkf.train import train
+
     try:
-        final = train(model, args.model, model_config, config, args.out, progress)
+        final = train(model, name, model_config, config, out, progress if launched().main else None)
     except (FileNotFoundError, ValueError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2
     meta = final["meta"]
-    print(f"{args.out / 'model.pt'}: {meta['steps']} steps in {meta['train_seconds'] / 60:.1f} min, "
-          f"validation IoU {meta['val_iou']}")
+    if launched().main:
+        print(f"{out / 'model.pt'}: {meta['steps']} steps in {meta['train_seconds'] / 60:.1f} min, "
+              f"validation IoU {meta['val_iou']}")
     return 0
+
+
+def _train_from_spec(args: argparse.Namespace) -> int:
+    """``train --spec FILE``: the run a launcher was handed (nkf.train.write_spec)."""
+    import torch
+
+    from benchmarks.methods import MODELS
+    from nkf.learned import config_from_dict
+    from nkf.train import read_spec
+
+    try:
+        run = read_spec(args.spec)
+        model_config = config_from_dict(MODELS[run.model].config_type, run.model_config)
+    except (ValueError, KeyError) as exc:
+        print(f"nkf-bench: error: {exc.args[0] if exc.args else exc}", file=sys.stderr)
+        return 2
+    torch.manual_seed(run.torch_seed)
+    return _train_and_report(MODELS[run.model].build(model_config), run.model, model_config, run.config, run.out)
 
 
 def add_reconstruct_parser(commands: argparse._SubParsersAction) -> None:
@@ -326,14 +366,15 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     from nkf.interface import InputError
 
     try:
-        summary = run(config, progress)
-    except (FileNotFoundError, KeyError, InputError, PluginError) as exc:
+        with cluster.connect(cluster.from_args(args, parser)) as client:
+            summary = run(config, progress, client)
+    except (FileNotFoundError, KeyError, InputError, PluginError, cluster.ClusterError) as exc:
         print(f"nkf-bench: error: {exc.args[0] if exc.args else exc}", file=sys.stderr)
         return 2
     with ResultStore(args.results) as store:
         rows = [r for r in store.rows(experiment=args.experiment) if r.method in names
                 and r.input.get("n_points") == args.points and r.input.get("noise") == args.noise
-                and r.input.get("partial") == args.partial and r.dataset == str(args.dataset)
+                and r.input.get("partial") == args.partial and r.dataset in (str(args.dataset), cluster.absolute(args.dataset))
                 and r.input.get("unoriented", False) == args.unoriented
                 and r.input.get("scan") == (json.loads(json.dumps(dataclasses.asdict(scan))) if scan else None)
                 and r.input.get("resolution") == args.resolution]
@@ -360,6 +401,10 @@ def add_reproduce_parser(commands: argparse._SubParsersAction) -> None:
     rep.add_argument("--out", type=Path, help="results folder (default: results/<preset>)")
     rep.add_argument("--data", type=Path, default=Path("data"), help="where datasets are built (default: data)")
     rep.add_argument("--threads", type=int, default=2, help="CPU threads for training")
+    cluster.add_arguments(rep)
+    rep.add_argument("--train-launcher", default="", metavar="COMMAND",
+                     help="train each model by running COMMAND -m benchmarks.cli train --spec FILE, e.g. "
+                          "'torchrun --nproc_per_node=4' or 'srun -N2 torchrun --nnodes=2 ...' (default: train here)")
     rep.add_argument("--no-report", action="store_true", help="do not rebuild the report at the end")
     rep.add_argument("--retrain", action="store_true",
                      help="train the model zoo's jobs from scratch with its recipe and data instead of using its weights")
@@ -394,8 +439,10 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     extra = tuple(_resolve_methods(args.extra_methods, "--extra-methods", parser)) if args.extra_methods else ()
     paths = Paths.of(preset, args.out, args.data)
     try:
-        reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True),
-                  retrain=args.retrain, trained_only=args.trained_only, extra_methods=extra)
+        with cluster.connect(cluster.from_args(args, parser)) as client:
+            reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True),
+                      retrain=args.retrain, trained_only=args.trained_only, extra_methods=extra, client=client,
+                      train_launcher=args.train_launcher)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2

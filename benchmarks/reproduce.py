@@ -20,6 +20,8 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import json
+import shlex
+import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,7 +41,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
-from nkf.train import TrainConfig, train, train_seconds
+from nkf.train import TrainConfig, train, train_seconds, write_spec
 
 Log = Callable[[str], None]
 
@@ -77,13 +79,13 @@ def checkpoint_summary(path: Path) -> dict[str, Any]:
             "history": str(history) if history.is_file() else None}
 
 
-def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log) -> None:
-    """Build (or finish) the datasets the preset needs."""
+def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log, client: Any = None) -> None:
+    """Build (or finish) the datasets the preset needs (on ``client``'s cluster when given)."""
     config = preset.data_config or DATA_PRESETS[preset.dataset]
-    summary = build_dataset(paths.objects, config).check()
+    summary = build_dataset(paths.objects, config, client=client).check()
     log(f"data {paths.objects}: {summary.built} built, {summary.existing} present")
     if need_nowalls:
-        summary = build_dataset(paths.nowalls, wall_free_rooms(config)).check()
+        summary = build_dataset(paths.nowalls, wall_free_rooms(config), client=client).check()
         log(f"data {paths.nowalls}: {summary.built} built, {summary.existing} present")
 
 
@@ -119,23 +121,43 @@ def zoo_data(job: ModelJob, paths: Paths, log: Log) -> None:
     log(f"data {summary.out}: {summary.built} built, {summary.existing} present")
 
 
-def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log: Log, retrain: bool = False) -> Path:
+def train_job(job: ModelJob, config: TrainConfig, folder: Path, launcher: str = "") -> None:
+    """Train ``job`` into ``folder`` (resuming a killed run): in this process, or through ``launcher``.
+
+    launcher: a command prefix that runs a Python module, e.g. ``torchrun --nproc_per_node=4`` or
+        ``srun -N2 torchrun --nnodes=2 ...``; it is given ``-m benchmarks.cli train --spec FOLDER/train.json``.
+    """
+    model = model_config(job)
+    if not launcher:
+        torch.manual_seed(0)
+        train(MODELS[job.model].build(model), job.model, model, config, folder)
+        return
+    spec = write_spec(folder, job.model, model, config)
+    command = [*shlex.split(launcher), "-m", "benchmarks.cli", "train", "--spec", str(spec.resolve())]
+    result = subprocess.run(command)
+    if result.returncode != 0 or not (folder / "model.pt").is_file():
+        raise RuntimeError(f"{folder.name}: the training launcher failed (exit {result.returncode}): "
+                           f"{shlex.join(command)}")
+
+
+def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log: Log, retrain: bool = False,
+                 launcher: str = "") -> Path:
     """The checkpoint of ``job``: from the zoo (or shipped), already trained, or trained now (resuming a killed run).
 
     retrain: train zoo jobs from scratch with the zoo's recipe and data instead of using the zoo's weights.
+    launcher: how training runs (:func:`train_job`).
     """
     if retrain and job.key in zoo.zoo_jobs():
         folder = paths.out / "models" / (job.key + ",zoo-recipe")
         if not (folder / "model.pt").is_file():
             base = zoo.parent(job)
-            init = None if base is None else ensure_model(base, preset, paths, threads, log, retrain)
+            init = None if base is None else ensure_model(base, preset, paths, threads, log, retrain, launcher)
             zoo_data(job, paths, log)
             config = zoo.train_config(job, paths.objects.parent, threads, init)
             log(f"train {folder.name} ({config.steps} steps of {config.batch_shapes} shapes, the zoo recipe"
                 f"{f', from {init}' if init else ''})")
-            torch.manual_seed(0)
             resumed, start = (folder / "last.pt").is_file(), time.perf_counter()
-            train(MODELS[job.model].build(model_config(job)), job.model, model_config(job), config, folder)
+            train_job(job, config, folder, launcher)
             record_compute(paths, "train", folder.name, time.perf_counter() - start, steps=config.steps, resumed=resumed)
         return folder / "model.pt"
     shipped = None if retrain else shipped_match(job, preset)
@@ -146,27 +168,28 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     final = folder / "model.pt"
     if final.is_file():
         return final
-    init = ensure_model(base, preset, paths, threads, log, retrain) if base else None
+    init = ensure_model(base, preset, paths, threads, log, retrain, launcher) if base else None
     config = train_config(job, preset, paths, threads, init)
     log(f"train {folder.name} ({config.steps} steps{f' from {init}' if init else ''})")
-    torch.manual_seed(0)
-    model = model_config(job)
     resumed = (folder / "last.pt").is_file()
     start = time.perf_counter()
-    train(MODELS[job.model].build(model), job.model, model, config, folder)
+    train_job(job, config, folder, launcher)
     record_compute(paths, "train", folder.name, time.perf_counter() - start, steps=config.steps, resumed=resumed)
     return final
 
 
-def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dict[str, Path], log: Log) -> None:
-    """Evaluate one setting (rows already shown are skipped; computations another setting stored are shown here too)."""
+def run_setting(setting: Setting, preset: Preset, paths: Paths, checkpoints: dict[str, Path], log: Log,
+                client: Any = None) -> None:
+    """Evaluate one setting (rows already shown are skipped; computations another setting stored are shown here too).
+
+    client: a ``distributed.Client``; its workers compute the rows (benchmarks.runner.run)."""
     config = RunConfig(
         dataset=paths.objects, split="test", categories=setting.categories, per_category=setting.per_category,
         entries=setting.entries, checkpoints=checkpoints, input=setting.input,
         extraction=ExtractionConfig(resolution=preset.resolution), experiment=setting.experiment,
         results=paths.out / "results.sqlite", meshes=paths.out / "meshes", metric_samples=preset.metric_samples)
     start = time.perf_counter()
-    summary = run(config)
+    summary = run(config, client=client)
     if summary.done:
         record_compute(paths, "evaluate", setting.experiment, time.perf_counter() - start, rows=summary.done)
     log(f"{setting.experiment}: {summary.done} new rows, {summary.reused} reused from other tables, "
@@ -209,8 +232,12 @@ def carry_over(previous: dict[str, Any], plan: dict[str, Any]) -> dict[str, Any]
 
 def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threads: int = 2,
               log: Log = print, retrain: bool = False, trained_only: bool = False,
-              extra_methods: tuple[str, ...] = ()) -> dict[str, Any]:
+              extra_methods: tuple[str, ...] = (), client: Any = None, train_launcher: str = "") -> dict[str, Any]:
     """Data, models and rows for the experiments ``names`` (default all); returns the plan written.
+
+    client: a ``distributed.Client`` (data_gen.cluster.connect): its workers build the data and
+        compute the rows; this process alone writes the store and the plan.
+    train_launcher: a command prefix that trains each model (:func:`train_job`), e.g. on a Slurm cluster.
 
     retrain: train the zoo's jobs from scratch with its recipe (see :func:`ensure_model`).
     trained_only: train nothing; methods whose model is not trained yet are left out of the tables
@@ -226,7 +253,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
     paths.out.mkdir(parents=True, exist_ok=True)
     # what a killed call left half-written (plan, report, meshes, checkpoints) is never read, only removed
     remove_stale_temporaries(paths.out, recursive=True)
-    ensure_data(preset, paths, any(j.walls == "none" for j in needed), log)
+    ensure_data(preset, paths, any(j.walls == "none" for j in needed), log, client)
     checkpoints: dict[str, Path] = {}
     plan = {"preset": dataclasses.asdict(preset), "experiments": [e.name for e in exps],
             "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {},
@@ -245,7 +272,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
                 if job is None or job.key in checkpoints or job.key in plan["untrained"]:
                     continue
                 path = (trained_model(job, preset, paths) if trained_only
-                        else ensure_model(job, preset, paths, threads, log, retrain))
+                        else ensure_model(job, preset, paths, threads, log, retrain, train_launcher))
                 if path is None:
                     log(f"{job.key}: not trained yet, left out (--trained-only)")
                     plan["untrained"].append(job.key)
@@ -254,7 +281,7 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
                 plan["jobs"][job.key] = checkpoint_summary(path)
                 write_plan()
             ready = tuple(e for e in setting.entries if e.job is None or e.job.key in checkpoints)
-            run_setting(dataclasses.replace(setting, entries=ready), preset, paths, checkpoints, log)
+            run_setting(dataclasses.replace(setting, entries=ready), preset, paths, checkpoints, log, client)
     write_plan()
     return plan
 

@@ -7,7 +7,7 @@ import datetime as dt
 import hashlib
 import json
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +20,7 @@ from benchmarks.metrics import EMPTY, GroundTruth, evaluate_mesh
 from benchmarks.provenance import provenance
 from benchmarks.reconstruct import write_mesh_atomic
 from benchmarks.store import ResultRow, ResultStore
+from data_gen.cluster import TaskFailed, absolute, completed
 from data_gen.dataset import listed_shapes
 from data_gen.files import remove_stale_temporaries
 from data_gen.inputs import InputSpec, shape_input, spec_key
@@ -178,8 +179,69 @@ def run_case(method, entry: Entry, cfg_hash: str, case: Case, config: RunConfig,
         created=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"))
 
 
-def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None = None) -> RunSummary:
-    """Run every (entry, case) pair not yet shown; a computation stored for another entry or experiment is shown, not redone."""
+@dataclass(frozen=True)
+class CaseTask:
+    """One computation to do: ``entry`` on ``case`` under ``config``, stored under ``key``.
+
+    overrides: the entry's method config overrides (its checkpoint included); origin: where the
+    method comes from (METHODS), so that a worker can load a user's method that it has not seen.
+    """
+
+    entry: Entry
+    overrides: dict[str, Any]
+    origin: str
+    cfg_hash: str
+    case: Case
+    config: RunConfig
+    key: str
+
+
+_WORKER_METHODS: dict[str, Any] = {}  # methods a worker process has built, by entry and overrides
+_WORKER_CACHE = 8
+
+
+def _method_of(task: CaseTask) -> Any:
+    """The method ``task`` runs, built once per worker process (a model loads its checkpoint once)."""
+    ident = json.dumps([task.entry.method, task.origin, task.overrides], sort_keys=True, default=str)
+    if ident not in _WORKER_METHODS:
+        if task.entry.method not in method_registry.METHODS:
+            method_registry.resolve(task.origin)  # a user's MODULE:FACTORY method
+        if len(_WORKER_METHODS) >= _WORKER_CACHE:
+            _WORKER_METHODS.pop(next(iter(_WORKER_METHODS)))
+        _WORKER_METHODS[ident] = method_registry.build(task.entry.method, task.overrides)[0]
+    return _WORKER_METHODS[ident]
+
+
+def run_task(task: CaseTask) -> ResultRow:
+    """:func:`run_case` of ``task`` in a cluster worker."""
+    return run_case(_method_of(task), task.entry, task.cfg_hash, task.case, task.config, task.key)
+
+
+def _portable(method: str) -> str:
+    """Where ``method`` comes from, with a FILE.py:FACTORY reference's file made absolute for workers."""
+    origin = method_registry.METHODS[method].origin
+    path, _, attr = origin.rpartition(":")
+    return f"{absolute(path)}:{attr}" if path.endswith(".py") else origin
+
+
+def _on_cluster(config: RunConfig) -> RunConfig:
+    """``config`` with absolute paths, as workers on other machines need them."""
+    return dataclasses.replace(config, dataset=Path(absolute(config.dataset)), meshes=Path(absolute(config.meshes)),
+                               results=Path(absolute(config.results)),
+                               checkpoints={k: Path(absolute(v)) for k, v in config.checkpoints.items()})
+
+
+def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None = None,
+        client: Any = None) -> RunSummary:
+    """Run every (entry, case) pair not yet shown; a computation stored for another entry or experiment is shown, not redone.
+
+    client: a ``distributed.Client`` (data_gen.cluster.connect): its workers compute the rows, and
+        write the meshes to a filesystem they share; this process alone writes the store, one row
+        as each arrives.  Without one, rows are computed here, one after another.
+    progress: wraps the iterator of computations to do (e.g. a tqdm factory taking (iterable, total)).
+    """
+    if client is not None:
+        config = _on_cluster(config)
     cases = list_cases(config.dataset, config.split, config.categories or None, config.per_category)
     labels = [e.label for e in config.entries]
     if len(set(labels)) != len(labels):
@@ -187,25 +249,51 @@ def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None 
     built = {e.label: (e, *method_registry.build(e.method, config.overrides(e))) for e in config.entries}
     summary = RunSummary()
     remove_stale_temporaries(config.meshes, recursive=True)  # meshes a kill cut short
-    jobs = [(label, case) for label in built for case in cases]
     with ResultStore(config.results) as store:
-        iterator = progress(jobs, len(jobs)) if progress else jobs
-        for label, case in iterator:
+        tasks: dict[str, CaseTask] = {}  # one computation per key, however many labels show it
+        shown_as: dict[str, list[str]] = {}
+        for label in built:
             entry, method, method_config = built[label]
             checkpoint = getattr(method, "checkpoint_hash", "none")
             cfg_hash = method_registry.config_hash(entry.method, method_config, getattr(method, "checkpoint_hash", ""))
-            key = row_key(entry.method, cfg_hash, checkpoint, case, config.input, config.extraction,
-                          config.metric_samples)
-            if store.has(key, config.experiment, label):
-                summary.skipped += 1
-            elif store.has(key):
-                store.show(key, config.experiment, label)
-                summary.reused += 1
-            else:
-                row = run_case(method, entry, cfg_hash, case, config, key)
-                store.put(row)
-                summary.done += 1
-                if row.status != "ok":
-                    summary.failed += 1
-                    summary.failures.append(f"{label} on {case.name}: {row.error}")
+            for case in cases:
+                key = row_key(entry.method, cfg_hash, checkpoint, case, config.input, config.extraction,
+                              config.metric_samples)
+                if store.has(key, config.experiment, label):
+                    summary.skipped += 1
+                elif store.has(key):
+                    store.show(key, config.experiment, label)
+                    summary.reused += 1
+                elif key in tasks:
+                    shown_as[key].append(label)
+                    summary.reused += 1
+                else:
+                    tasks[key] = CaseTask(entry, config.overrides(entry), _portable(entry.method), cfg_hash, case,
+                                          config, key)
+                    shown_as[key] = []
+        todo = list(tasks.values())
+        rows = _computed(todo, built, client)
+        for task, row in (progress(rows, len(todo)) if progress else rows):
+            if isinstance(row, TaskFailed):  # nothing stored: a rerun tries it again
+                summary.failed += 1
+                summary.failures.append(f"{task.entry.label} on {task.case.name}: {row.reason}")
+                continue
+            store.put(row)
+            for label in shown_as[task.key]:
+                store.show(task.key, config.experiment, label)
+            summary.done += 1
+            if row.status != "ok":
+                summary.failed += 1
+                summary.failures.append(f"{task.entry.label} on {task.case.name}: {row.error}")
     return summary
+
+
+def _computed(tasks: list[CaseTask], built: dict[str, tuple], client: Any) -> Iterator[tuple[CaseTask, Any]]:
+    """(task, its row or a TaskFailed) of every task: here in order, or on the cluster as they finish."""
+    if client is None:
+        for task in tasks:
+            yield task, run_case(built[task.entry.label][1], task.entry, task.cfg_hash, task.case, task.config,
+                                 task.key)
+        return
+    for i, row in completed(client, run_task, tasks):
+        yield tasks[i], row

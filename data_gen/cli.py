@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from data_gen import cluster
 from data_gen.categories.registry import SHAPENET_CATEGORIES
 from data_gen.dataset import PRESETS, DatasetConfig, DatasetError, SplitCounts, build_dataset, with_overrides
 from data_gen.shapefiles import SampleConfig
@@ -55,7 +56,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--n-surface", type=int, metavar="N", help="surface samples per shape (default 100000)")
     build.add_argument("--n-uniform", type=int, metavar="N", help="uniform occupancy samples (default 100000)")
     build.add_argument("--n-near", type=int, metavar="N", help="near-surface occupancy samples (default 100000)")
-    build.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    build.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    cluster.add_arguments(build, local_workers=False)
     build.set_defaults(handler=run_build)
 
     preview = actions.add_parser("preview", help="render a PNG contact sheet of a dataset",
@@ -136,8 +138,9 @@ def run_build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         return tqdm(results, total=total, desc=f"datagen {out}", unit="shape", disable=args.no_progress)
 
     try:
-        summary = build_dataset(out, config, workers=args.workers, progress=progress)
-    except DatasetError as exc:
+        with cluster.connect(cluster.from_args(args, parser, local_workers=False)) as client:
+            summary = build_dataset(out, config, workers=args.workers, progress=progress, client=client)
+    except (DatasetError, cluster.ClusterError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2
     print(f"{out}: {summary.built} shapes built, {summary.existing} already present, "

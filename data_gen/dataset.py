@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from data_gen import GENERATOR_VERSION, csg
+from data_gen.cluster import TaskFailed, absolute, completed
 from data_gen.categories.registry import SHAPENET_CATEGORIES
 from data_gen.files import atomic_dir, dumps_json, remove_stale_temporaries, write_text_atomic
 from data_gen.shapefiles import SampleConfig, is_complete, write_shape_files
@@ -269,8 +270,17 @@ def write_index(out: Path, config: DatasetConfig, summary: BuildSummary) -> dict
     return manifest
 
 
+def _run_on_cluster(args: list[tuple[Job, DatasetConfig, str]], client: Any) -> Iterator[JobResult]:
+    """:func:`_build_one` of every job on a Dask cluster, in completion order (see data_gen.cluster)."""
+    for i, result in completed(client, _build_one, args):
+        if isinstance(result, TaskFailed):
+            job = args[i][0]
+            result = JobResult(job, "failed", f"{job.category}/{job.shape_id}: {result.reason}{_source(job)}")
+        yield result
+
+
 def _run_jobs(args: list[tuple[Job, DatasetConfig, str]], workers: int) -> Iterator[JobResult]:
-    """:func:`_build_one` of every job, in worker processes, in completion order.
+    """:func:`_build_one` of every job, in local worker processes, in completion order.
 
     A worker that dies (a native library's segmentation fault) would hang a
     ``multiprocessing.Pool``; the executor notices instead.  The jobs it left
@@ -302,10 +312,13 @@ def _source(job: Job) -> str:
 
 
 def build_dataset(out: Path, config: DatasetConfig, workers: int = 2,
-                  progress: Callable[[Iterable, int], Iterable] | None = None) -> BuildSummary:
+                  progress: Callable[[Iterable, int], Iterable] | None = None, client: Any = None) -> BuildSummary:
     """Build (or finish building) ``config`` into ``out``; returns what happened.
 
+    workers: local worker processes (when no ``client`` is given).
     progress: optional wrapper around the result iterator (e.g. a tqdm factory taking (iterable, total)).
+    client: a ``distributed.Client`` (data_gen.cluster.connect): its workers build the shapes, into
+        ``out`` on a filesystem they share; this process alone writes the lists and the manifest.
     """
     out = Path(out)
     _check_writable(out)
@@ -315,8 +328,8 @@ def build_dataset(out: Path, config: DatasetConfig, workers: int = 2,
     jobs = plan_jobs(config)
     summary = BuildSummary(out)
     start = time.perf_counter()
-    args = [(job, config, str(out)) for job in jobs]
-    results = _run_jobs(args, workers)
+    args = [(job, config, absolute(out) if client else str(out)) for job in jobs]
+    results = _run_on_cluster(args, client) if client else _run_jobs(args, workers)
     for result in (progress(results, len(jobs)) if progress else results):
         if result.status == "built":
             summary.built += 1

@@ -17,7 +17,8 @@ less than ``CONVERGED_GAIN`` validation IoU (:func:`convergence`).
 
 Checkpoints hold everything needed to resume after a kill (model, optimiser,
 step, RNG states, history) and the configs and data the model was trained on;
-they load with ``torch.load(..., weights_only=True)``.  With one shape per step
+they load with ``torch.load(..., weights_only=True)``.  Under ``torchrun`` the shapes of a step are
+shared between the ranks (nkf.parallel) and rank 0 alone writes files.  With one shape per step
 the weights wander, so the shipped ``model.pt`` holds the weights of the best
 validation IoU (validation shapes only; the test split is never looked at).
 """
@@ -44,9 +45,11 @@ from data_gen.files import atomic_path, dumps_json, remove_stale_temporaries, wr
 from data_gen.dataset import listed_shapes
 from data_gen.inputs import InputSpec, make_input, shape_input
 from data_gen.shapefiles import ShapeData, load_shape
+from nkf import parallel
 from nkf.device import resolve_device
 
 TIMING = "timing.json"  # wall-clock seconds of a finished run, beside its model.pt
+SPEC = "train.json"  # a run's model and settings, for a launcher to start it with `nkf-bench train --spec`
 RESUMABLE_FIELDS = ("steps", "val_every", "checkpoint_every", "threads", "device", "lr_drop_at")
 SCHEDULES = ("step", "cosine")
 CONVERGED_GAIN = 0.005  # validation IoU the last quarter of a converged run may still gain
@@ -291,7 +294,10 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     ``out/history.csv``, ``out/curves.png``.  The returned meta also holds ``train_seconds``.
     """
     torch.set_num_threads(config.threads)
-    device = resolve_device(config.device)
+    if parallel.launched().size > config.batch_shapes:
+        raise ValueError(f"{parallel.launched().size} ranks share steps of {config.batch_shapes} shapes: give "
+                         "every rank at least one (raise batch_shapes or start fewer ranks)")
+    ranks, device = parallel.join(resolve_device(config.device))
     if config.init:
         init = torch.load(config.init, weights_only=True, map_location="cpu")
         if init.get("meta", {}).get("model") != model_name:
@@ -314,9 +320,11 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
             val_names += shape_names(Path(config.dataset), "val", (category,))[: config.val_shapes]
         except FileNotFoundError:
             pass
-    out.mkdir(parents=True, exist_ok=True)
-    remove_stale_temporaries(out)  # half-written checkpoints or curves of a killed run
+    if ranks.main:
+        out.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(out)  # half-written checkpoints or curves of a killed run
     model.to(device)
+    parallel.broadcast_weights(model, ranks)  # ranks start alike even if their seeds were not
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
     averaged = (torch.optim.swa_utils.AveragedModel(
         model, multi_avg_fn=torch.optim.swa_utils.get_ema_multi_avg_fn(config.ema), use_buffers=True)
@@ -355,7 +363,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         best_iou, best_step = state.get("best_iou", -1.0), state.get("best_step", 0)
         rng.bit_generator.state = json.loads(state["numpy_rng"])
         torch.set_rng_state(state["torch_rng"])
-    if config.init and not history and val_names:
+    if config.init and not history and val_names and ranks.main:
         # a fine-tune's curve starts from its initial weights' validation IoU (step 0), so it shows what it gained
         history.append({"step": 0, "lr": 0.0, "seconds": 0.0,
                         "val_iou": validation_iou(judged, cache, val_names, config, device)})
@@ -371,21 +379,26 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         for group in optimiser.param_groups:
             group["lr"] = step_size(config, step)
         optimiser.zero_grad(set_to_none=True)
-        parts = {}
-        for _ in range(config.batch_shapes):  # gradients accumulate; one shape in memory at a time
+        parts = {"loss": 0.0, "bce": 0.0, "l1": 0.0}
+        mine = ranks.slots(config.batch_shapes)
+        for slot in range(config.batch_shapes):  # gradients accumulate; one shape in memory at a time
+            # every rank draws every shape of the step, so the generator stays the same on all of them
             name = train_names[int(rng.integers(len(train_names)))]
             batch = draw_batch(cache[name], config, rng, device)
+            if slot not in mine:
+                continue
             loss, shape_parts = loss_of(model, batch, config.l1_weight)
             (loss / config.batch_shapes).backward()
             for key, value in shape_parts.items():
                 parts[key] = parts.get(key, 0.0) + value / config.batch_shapes
+        parts = parallel.sum_gradients(model, parts, ranks)
         nn.utils.clip_grad_norm_(model.parameters(), config.clip)
         optimiser.step()
         if averaged is not None:
             averaged.update_parameters(model)
         seconds += time.perf_counter() - start
         record = {"step": step + 1, **parts, "lr": optimiser.param_groups[0]["lr"], "seconds": seconds}
-        if val_names and ((step + 1) % config.val_every == 0 or step + 1 == config.steps):
+        if ranks.main and val_names and ((step + 1) % config.val_every == 0 or step + 1 == config.steps):
             record["val_iou"] = validation_iou(judged, cache, val_names, config, device)
             if record["val_iou"] > best_iou:
                 best_iou, best_step = record["val_iou"], step + 1
@@ -394,13 +407,17 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         history.append(record)
         if hasattr(iterator, "set_postfix"):
             iterator.set_postfix(loss=f"{parts['loss']:.3f}", val=f"{record.get('val_iou', float('nan')):.3f}")
-        if (step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps:
+        if ranks.main and ((step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps):
             _save_atomic({"model": model.state_dict(), "optimiser": optimiser.state_dict(), "step": step + 1,
                           "history": history, "numpy_rng": json.dumps(rng.bit_generator.state),
                           "torch_rng": torch.get_rng_state(), "meta": meta, "best_iou": best_iou,
                           "best_step": best_step, **({} if averaged is None else {"ema": averaged.state_dict()})},
                          last)
             write_curves(history, out, config.threads)
+    if not ranks.main:  # rank 0 writes model.pt; the others return what it wrote
+        parallel.leave(ranks)
+        final = torch.load(out / "model.pt", weights_only=True, map_location="cpu")
+        return {**final, "meta": {**final["meta"], "train_seconds": seconds}}
     weights = {k: v.cpu() for k, v in judged.state_dict().items()}
     selected = config.steps
     if (out / "best.pt").exists():
@@ -417,7 +434,41 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     write_text_atomic(out / TIMING, dumps_json({"train_seconds": seconds, "steps": config.steps}))
     _save_atomic(final, out / "model.pt")
     write_curves(history, out, config.threads)
+    parallel.leave(ranks)
     return {**final, "meta": {**final["meta"], "train_seconds": seconds}}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """A run as another process (a launcher's) starts it: model name and config values, settings,
+    run folder, and the torch seed its fresh weights are drawn with."""
+
+    model: str
+    model_config: dict[str, Any]
+    config: TrainConfig
+    out: Path
+    torch_seed: int = 0
+
+
+def write_spec(out: Path, model_name: str, model_config: Any, config: TrainConfig, torch_seed: int = 0) -> Path:
+    """Write ``out/train.json``: the :class:`RunSpec` of this run, for ``nkf-bench train --spec``."""
+    path = Path(out) / SPEC
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(path, dumps_json({"model": model_name, "model_config": dataclasses.asdict(model_config),
+                                        "train_config": dataclasses.asdict(config), "out": str(Path(out).resolve()),
+                                        "torch_seed": torch_seed}))
+    return path
+
+
+def read_spec(path: Path) -> RunSpec:
+    """The :class:`RunSpec` of a ``train.json``; ValueError naming the file if it is not one."""
+    try:
+        spec = json.loads(Path(path).read_text())
+        values = {**spec["train_config"], "categories": tuple(spec["train_config"].get("categories", ()))}
+        return RunSpec(spec["model"], spec["model_config"], TrainConfig(**values), Path(spec["out"]),
+                       int(spec.get("torch_seed", 0)))
+    except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise ValueError(f"{path}: not a training spec written by nkf-bench ({type(exc).__name__}: {exc})") from None
 
 
 def train_seconds(checkpoint: Path) -> float | None:
