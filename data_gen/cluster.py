@@ -66,7 +66,7 @@ def connect(cluster: Cluster) -> Iterator[Any]:
 
     if cluster.scheduler:
         try:
-            client = Client(cluster.scheduler, timeout="30s")
+            client = Client(cluster.scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise ClusterError(f"{cluster.scheduler}: no Dask scheduler answers there ({exc})") from None
         with client:

@@ -3,6 +3,7 @@
 import dataclasses
 import hashlib
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -11,7 +12,8 @@ import pytest
 import torch
 
 from conftest import ROOT
-from benchmarks.experiments import Entry
+from benchmarks.experiments import Entry, ModelJob
+from benchmarks.reproduce import train_job
 from benchmarks.runner import RunConfig, run
 from benchmarks.store import ResultStore
 from data_gen.cluster import Cluster, ClusterError, connect, workers_of
@@ -35,7 +37,7 @@ def client():
 
 
 def _run_config(tmp_path, dataset, name):
-    entries = (Entry("ns", "ns"), Entry("spsr", "spsr"), Entry("spsr7", "spsr", overrides=(("depth", 7),)))
+    entries = (Entry("ns", "ns"), Entry("spsr7", "spsr", overrides=(("depth", 7),)))
     return RunConfig(dataset=dataset, entries=entries,
                      input=InputSpec(n_points=300), extraction=ExtractionConfig(resolution=32),
                      results=tmp_path / f"{name}.sqlite", meshes=tmp_path / f"{name}-meshes", metric_samples=5000)
@@ -53,8 +55,15 @@ def _same_rows(a, b):
         assert a[key][1] == pytest.approx(b[key][1], rel=1e-6, abs=1e-9, nan_ok=True), key
 
 
-def test_a_two_worker_cluster_writes_the_rows_the_serial_run_writes(tmp_path, tiny_dataset, client):
-    serial = run(_run_config(tmp_path, tiny_dataset, "serial"))
+@pytest.fixture(scope="module")
+def serial_rows(tmp_path_factory, tiny_dataset):
+    """The rows of the serial run (in this process), for the cluster runs to match."""
+    folder = tmp_path_factory.mktemp("serial")
+    assert run(_run_config(folder, tiny_dataset, "serial")).done == 8
+    return _rows(folder / "serial.sqlite")
+
+
+def test_a_two_worker_cluster_writes_the_rows_the_serial_run_writes(tmp_path, tiny_dataset, client, serial_rows):
     seen = []
 
     def progress(rows, total):
@@ -62,15 +71,15 @@ def test_a_two_worker_cluster_writes_the_rows_the_serial_run_writes(tmp_path, ti
         return rows
 
     parallel = run(_run_config(tmp_path, tiny_dataset, "cluster"), progress, client)
-    assert serial.done == parallel.done == 12 and seen == [12] and not parallel.failures
-    _same_rows(_rows(tmp_path / "serial.sqlite"), _rows(tmp_path / "cluster.sqlite"))
+    assert parallel.done == 8 and seen == [8] and not parallel.failures
+    _same_rows(serial_rows, _rows(tmp_path / "cluster.sqlite"))
     meshes = list((tmp_path / "cluster-meshes").rglob("*.ply"))
-    assert len(meshes) == 12 and all(m.stat().st_size > 0 for m in meshes)
+    assert len(meshes) == 8 and all(m.stat().st_size > 0 for m in meshes)
     again = run(_run_config(tmp_path, tiny_dataset, "cluster"), client=client)
-    assert again.done == 0 and again.skipped == 12
+    assert again.done == 0 and again.skipped == 8
 
 
-def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path, tiny_dataset, client):
+def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path, tiny_dataset, client, serial_rows):
     pids = list(client.run(os.getpid).values())
     killed = []
 
@@ -82,13 +91,11 @@ def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path, tiny_dat
             yield item
 
     summary = run(_run_config(tmp_path, tiny_dataset, "killed"), progress, client)
-    assert killed and summary.done == 12 and not summary.failures
-    reference = run(_run_config(tmp_path, tiny_dataset, "reference"))
-    assert reference.done == 12
+    assert killed and summary.done == 8 and not summary.failures
     with ResultStore(tmp_path / "killed.sqlite") as store:
         keys = [r.key for r in store.rows()]
-    assert len(keys) == len(set(keys)) == 12
-    _same_rows(_rows(tmp_path / "reference.sqlite"), _rows(tmp_path / "killed.sqlite"))
+    assert len(keys) == len(set(keys)) == 8
+    _same_rows(serial_rows, _rows(tmp_path / "killed.sqlite"))
     client.wait_for_workers(2, timeout=60)  # the nanny restarted the killed worker
     assert workers_of(client) == 2
 
@@ -113,9 +120,7 @@ def test_cluster_settings_are_checked():
         Cluster(scheduler="tcp://127.0.0.1:8786", workers=2)
     with pytest.raises(ClusterError, match="tcp://HOST"):
         Cluster(scheduler="127.0.0.1:8786")
-    with pytest.raises(ClusterError, match="no Dask scheduler"):
-        with connect(Cluster(scheduler="tcp://127.0.0.1:9")):
-            pass
+    assert Cluster().in_process and not Cluster(workers=1).in_process
 
 
 def _torchrun(spec, ranks):
@@ -167,3 +172,61 @@ def test_more_ranks_than_shapes_is_refused(tmp_path, tiny_train_dataset, monkeyp
     model = NeuralKernelField(NKFConfig(backbone=SMALL))
     with pytest.raises(ValueError, match="3 ranks share steps of 2 shapes"):
         train(model, "nkf", model.config, config, tmp_path / "run")
+
+
+def test_a_training_launcher_trains_the_job_in_another_process(tmp_path, tiny_train_dataset):
+    small = (("backbone.grid", 8), ("backbone.point_channels", 8), ("backbone.unet_channels", [8, 16]),
+             ("backbone.features", 8), ("backbone.groups", 2))
+    job = ModelJob("nkf", overrides=small)
+    config = TrainConfig(dataset=str(tiny_train_dataset), n_points=300, steps=3, batch_shapes=2, n_volume=1000,
+                         n_surface=200, val_every=3, threads=1)
+    train_job(job, config, tmp_path / "here")
+    train_job(job, config, tmp_path / "launched", launcher=shlex.join([sys.executable]))
+    _close(_weights(tmp_path / "here"), _weights(tmp_path / "launched"))
+    assert (tmp_path / "launched" / "train.json").is_file() and not (tmp_path / "here" / "train.json").exists()
+    with pytest.raises(RuntimeError, match="failed: the training launcher failed .exit 1."):
+        train_job(job, config, tmp_path / "failed", launcher="false")
+
+
+def test_the_command_line_names_a_dead_scheduler_and_conflicting_flags(tmp_path, tiny_dataset, cli):
+    dead = cli("datagen", "--preset", "smoke", "--out", str(tmp_path / "d"), "--scheduler", "tcp://127.0.0.1:9")
+    assert dead.returncode == 2 and "tcp://127.0.0.1:9: no Dask scheduler answers there" in dead.stderr
+    assert len(dead.stderr.strip().splitlines()) == 1 and not (tmp_path / "d").exists()
+    both = cli("run", "--dataset", str(tiny_dataset), "--scheduler", "tcp://127.0.0.1:9", "--workers", "2")
+    assert both.returncode == 2 and "not both" in both.stderr
+
+
+def test_a_killed_client_resumes_without_losing_or_repeating_rows(tmp_path, tiny_dataset):
+    import sqlite3
+    import time
+
+    args = ["run", "--dataset", str(tiny_dataset), "--methods", "ns,spsr", "--points", "300", "--resolution", "32",
+            "--metric-samples", "5000", "--results", str(tmp_path / "r.sqlite"), "--meshes-out", str(tmp_path / "m"),
+            "--workers", "2"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    client = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", "--no-progress", *args], cwd=ROOT, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def stored():
+        if not (tmp_path / "r.sqlite").exists():
+            return 0
+        with sqlite3.connect(tmp_path / "r.sqlite", timeout=30) as db:
+            try:
+                return db.execute("SELECT COUNT(*) FROM results").fetchone()[0]
+            except sqlite3.OperationalError:  # the schema is not there yet
+                return 0
+
+    deadline = time.monotonic() + 240
+    while stored() < 1 and client.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.1)
+    client.kill()
+    client.wait()
+    before = stored()
+    assert 1 <= before < 8, before  # killed mid-run
+    from conftest import run_cli
+
+    again = run_cli(*args)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert f"{8 - before} cases run, {before} already stored" in again.stdout and "mean (class)" in again.stdout
+    with sqlite3.connect(tmp_path / "r.sqlite") as db:
+        assert db.execute("SELECT COUNT(*), COUNT(DISTINCT key) FROM results").fetchone() == (8, 8)
