@@ -18,7 +18,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sqlite3
+import subprocess
+import sys
 import tempfile
 import time
 from collections import Counter
@@ -65,6 +68,22 @@ def _evaluate(dataset: Path, results: Path, cases: int, cluster: Cluster) -> tup
         ready = time.perf_counter()
         summary = run(config, client=client)
         return ready - start, time.perf_counter() - ready, summary.done
+
+
+def _train_seconds(dataset: Path, out: Path, ranks: int, threads: int, steps: int, batch: int) -> float:
+    """Seconds an NKF step of ``batch`` shapes took (rank 0's optimiser-step wall time, start-up excluded)."""
+    from benchmarks.methods import MODELS
+    from nkf.train import TrainConfig, write_spec
+
+    config = TrainConfig(dataset=str(dataset), steps=steps, batch_shapes=batch, val_shapes=0, threads=threads,
+                         checkpoint_every=steps)
+    spec = write_spec(out, "nkf", MODELS["nkf"].config_type(), config)
+    launcher = ([sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={ranks}"]
+                if ranks > 1 else [sys.executable])
+    subprocess.run([*launcher, "-m", "benchmarks.cli", "--no-progress", "train", "--spec", str(spec)], check=True,
+                   stdout=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": str(threads)})
+    rows = read_history(out / "history.csv")
+    return float(rows[-1]["seconds"]) / len(rows)
 
 
 def full_rows() -> Counter:
@@ -120,6 +139,9 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=13, help="test shapes each evaluation variant scores")
     parser.add_argument("--timings", type=Path, default=Path("results/zoo-t3/results.sqlite"),
                         help="a results store whose rows give each method's seconds a row")
+    parser.add_argument("--train-data", type=Path, default=Path("data/zoo"),
+                        help="a dataset with a train split for the training comparison (skipped if missing)")
+    parser.add_argument("--train-steps", type=int, default=6, help="NKF steps of 4 shapes each way (0: skip)")
     parser.add_argument("--machines", default="1,4,16,64", help="cluster sizes of the estimate")
     parser.add_argument("--cores", type=int, default=2, help="workers (cores) per machine in the estimate")
     args = parser.parse_args()
@@ -139,6 +161,13 @@ def main() -> None:
             up, seconds, rows = _evaluate(Path(tmp) / "in-process", Path(tmp) / f"eval {name}", args.cases, cluster)
             rates[name] = (rates[name][0], rows / seconds)
             print(f"  {name:<11} {up:>10.1f} {seconds:>8.1f} {60 * rows / seconds:>10.1f}")
+        if args.train_steps and (args.train_data / "manifest.json").is_file():
+            print(f"\ntraining, NKF steps of 4 shapes on {args.train_data} (seconds a step):")
+            for ranks, threads in ((1, 2), (2, 1)):
+                seconds = _train_seconds(args.train_data, Path(tmp) / f"train{ranks}", ranks, threads,
+                                         args.train_steps, 4)
+                print(f"  {ranks} rank{'s' if ranks > 1 else ''} x {threads} thread{'s' if threads > 1 else ''}: "
+                      f"{seconds:.2f}")
     one, two = rates["1 worker"], rates["2 workers"]
     print(f"\nscaling from 1 to 2 workers: datagen x{two[0] / one[0]:.2f}, evaluation x{two[1] / one[1]:.2f}")
 

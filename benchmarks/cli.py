@@ -506,6 +506,8 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     from benchmarks import zoo
     from benchmarks.methods import MODELS
+    from nkf import parallel
+    from nkf.device import resolve_device
     from nkf.train import train
 
     known = zoo.zoo_jobs()
@@ -539,22 +541,29 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         base = zoo.parent(job)
         if base is not None and zoo.checkpoint(base) is None:
             parser.error(f"{args.key!r} fine-tunes {base.key!r}, which is not in the zoo yet: train and publish it first")
-        summary = zoo.build_data(job, args.data)  # what is missing of it; nothing when it is whole
-        if summary.built:
-            print(f"{summary.out}: {summary.built} shapes built, {summary.existing} present")
         config = zoo.train_config(job, args.data, args.threads)
-        if zoo.take_over(args.key, run):
-            print(f"{run}: continuing the run in progress committed in {zoo.IN_PROGRESS / args.key}")
+        # under torchrun, rank 0 builds what is missing and takes over a committed run while the others wait
+        ranks, _ = parallel.join(resolve_device(config.device))
+        if ranks.main:
+            summary = zoo.build_data(job, args.data)  # what is missing of it; nothing when it is whole
+            if summary.built:
+                print(f"{summary.out}: {summary.built} shapes built, {summary.existing} present")
+            if zoo.take_over(args.key, run):
+                print(f"{run}: continuing the run in progress committed in {zoo.IN_PROGRESS / args.key}")
+        parallel.barrier(ranks)
         torch.manual_seed(0)
         model_config = zoo.model_config(job)
 
         def progress(steps, total, start):
             return tqdm(steps, total=total, initial=start, desc=args.key, unit="step", disable=args.no_progress)
 
-        final = train(MODELS[job.model].build(model_config), job.model, model_config, config, run, progress)
+        final = train(MODELS[job.model].build(model_config), job.model, model_config, config, run,
+                      progress if ranks.main else None)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2
+    if not ranks.main:
+        return 0
     print(f"{run / 'model.pt'}: validation IoU {final['meta']['val_iou']}, convergence {final['meta']['convergence']}")
     return 0
 

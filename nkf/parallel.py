@@ -59,6 +59,12 @@ def join(device: torch.device) -> tuple[Ranks, torch.device]:
     return ranks, device
 
 
+def barrier(ranks: Ranks) -> None:
+    """Wait until every rank is here (nothing with one rank)."""
+    if ranks.size > 1:
+        dist.barrier()
+
+
 def leave(ranks: Ranks) -> None:
     """Wait for every rank, then close the process group (nothing with one rank)."""
     if ranks.size > 1 and dist.is_initialized():
