@@ -83,7 +83,7 @@ def _train_seconds(dataset: Path, out: Path, ranks: int, threads: int, steps: in
     subprocess.run([*launcher, "-m", "benchmarks.cli", "--no-progress", "train", "--spec", str(spec)], check=True,
                    stdout=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": str(threads)})
     rows = read_history(out / "history.csv")
-    return float(rows[-1]["seconds"]) / len(rows)
+    return float(rows[-1]["seconds"]) / ranks / len(rows)  # histories sum seconds over the ranks
 
 
 def full_rows() -> Counter:

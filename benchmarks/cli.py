@@ -367,6 +367,8 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
 
     try:
         with cluster.connect(cluster.from_args(args, parser)) as client:
+            if client is not None:
+                print(cluster.describe(client), file=sys.stderr)
             summary = run(config, progress, client)
     except (FileNotFoundError, KeyError, InputError, PluginError, cluster.ClusterError) as exc:
         print(f"nkf-bench: error: {exc.args[0] if exc.args else exc}", file=sys.stderr)
@@ -440,6 +442,8 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     paths = Paths.of(preset, args.out, args.data)
     try:
         with cluster.connect(cluster.from_args(args, parser)) as client:
+            if client is not None:
+                print(cluster.describe(client), flush=True)
             reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True),
                       retrain=args.retrain, trained_only=args.trained_only, extra_methods=extra, client=client,
                       train_launcher=args.train_launcher)

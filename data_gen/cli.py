@@ -139,6 +139,8 @@ def run_build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
 
     try:
         with cluster.connect(cluster.from_args(args, parser, local_workers=False)) as client:
+            if client is not None:
+                print(cluster.describe(client), file=sys.stderr)
             summary = build_dataset(out, config, workers=args.workers, progress=progress, client=client)
     except (DatasetError, cluster.ClusterError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)

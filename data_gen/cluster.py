@@ -84,6 +84,13 @@ def workers_of(client: Any) -> int:
     return len(client.scheduler_info(n_workers=-1)["workers"])
 
 
+def describe(client: Any) -> str:
+    """One line naming the cluster a command runs on ('' in-process), for its log."""
+    if client is None:
+        return ""
+    return f"Dask cluster {client.scheduler.address}: {workers_of(client)} workers"
+
+
 def completed(client: Any, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
     """(index, ``fn(items[index])`` or a :class:`TaskFailed`) of every item, as the cluster finishes them."""
     from distributed import as_completed

@@ -18,7 +18,9 @@ less than ``CONVERGED_GAIN`` validation IoU (:func:`convergence`).
 Checkpoints hold everything needed to resume after a kill (model, optimiser,
 step, RNG states, history) and the configs and data the model was trained on;
 they load with ``torch.load(..., weights_only=True)``.  Under ``torchrun`` the shapes of a step are
-shared between the ranks (nkf.parallel) and rank 0 alone writes files.  With one shape per step
+shared between the ranks (nkf.parallel) and rank 0 alone writes files; the ``seconds`` that
+histories and ``timing.json`` keep are optimiser-step seconds summed over the ranks, so that
+seconds x threads stays the run's CPU time.  With one shape per step
 the weights wander, so the shipped ``model.pt`` holds the weights of the best
 validation IoU (validation shapes only; the test split is never looked at).
 """
@@ -396,7 +398,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         optimiser.step()
         if averaged is not None:
             averaged.update_parameters(model)
-        seconds += time.perf_counter() - start
+        seconds += (time.perf_counter() - start) * ranks.size  # process-seconds: CPU h = seconds x threads
         record = {"step": step + 1, **parts, "lr": optimiser.param_groups[0]["lr"], "seconds": seconds}
         if ranks.main and val_names and ((step + 1) % config.val_every == 0 or step + 1 == config.steps):
             record["val_iou"] = validation_iou(judged, cache, val_names, config, device)
