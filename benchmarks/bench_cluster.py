@@ -39,7 +39,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import DatasetConfig, SplitCounts, build_dataset
 from data_gen.inputs import InputSpec
 from nkf.extraction import ExtractionConfig
-from nkf.train import read_history
+from nkf.train import cpu_hours, read_history
 
 WAYS = (("in-process", Cluster()), ("1 worker", Cluster(workers=1)), ("2 workers", Cluster(workers=2)))
 
@@ -83,7 +83,7 @@ def _train_seconds(dataset: Path, out: Path, ranks: int, threads: int, steps: in
     subprocess.run([*launcher, "-m", "benchmarks.cli", "--no-progress", "train", "--spec", str(spec)], check=True,
                    stdout=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": str(threads)})
     rows = read_history(out / "history.csv")
-    return float(rows[-1]["seconds"]) / ranks / len(rows)  # histories sum seconds over the ranks
+    return float(rows[-1]["seconds"]) / len(rows)
 
 
 def full_rows() -> Counter:
@@ -117,7 +117,7 @@ def row_seconds(store: Path) -> dict[str, float]:
 
 
 def shape_step_seconds() -> dict[str, float]:
-    """CPU seconds (threads x wall) a training shape-step took, by model, from the zoo's histories."""
+    """CPU seconds a training shape-step took, by model, from the zoo's histories."""
     out: dict[str, list[float]] = {}
     for folder in sorted(zoo.ZOO.iterdir()) if zoo.ZOO.is_dir() else []:
         entry, history = folder / "entry.json", folder / "history.csv"
@@ -127,9 +127,9 @@ def shape_step_seconds() -> dict[str, float]:
 
         meta = torch.load(folder / "model.pt", weights_only=True, map_location="cpu")["meta"]
         rows = read_history(history)
-        steps, seconds = float(rows[-1]["step"]), float(rows[-1]["seconds"])
         config = meta["train_config"]
-        out.setdefault(meta["model"], []).append(seconds * config.get("threads", 1) / steps / config.get("batch_shapes", 1))
+        cpu = cpu_hours(rows[-1:], config.get("threads", 1))[0] * 3600
+        out.setdefault(meta["model"], []).append(cpu / float(rows[-1]["step"]) / config.get("batch_shapes", 1))
     return {m: float(np.median(v)) for m, v in out.items()}
 
 

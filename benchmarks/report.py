@@ -40,7 +40,7 @@ from benchmarks.templating import Markup, macros, render
 from benchmarks.viewer import viewer_figure, viewer_script
 from data_gen.files import write_text_atomic
 from nkf.interface import one_line
-from nkf.train import read_history
+from nkf.train import cpu_hours, read_history
 
 TABLE_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
 PAPER_METRIC = {"iou": "iou", "chamfer_l1": "chamfer", "normal_consistency": "normal_consistency"}
@@ -421,14 +421,15 @@ def section_models(plan: dict[str, Any]) -> Markup:
     rows, histories = [], {}
     for job, entry in jobs.items():
         seconds, threads = entry.get("train_seconds"), entry.get("threads") or 1
+        cpu = entry.get("cpu_seconds", None if seconds is None else seconds * threads)
         rows.append({"job": job, "source": _source(job, entry), "steps": entry.get("steps") or "–",
                      "shapes": entry.get("batch_shapes") or 1,
-                     "hours": None if seconds is None else seconds * threads / 3600, "val_iou": entry.get("val_iou"),
+                     "hours": None if cpu is None else cpu / 3600, "val_iou": entry.get("val_iou"),
                      "converged": {True: "yes", False: "no"}.get(entry.get("converged"), "unknown")})
         history = entry.get("history")
         if history and Path(history).is_file():
-            points = [(float(r["seconds"]) * threads / 3600, float(r["val_iou"])) for r in read_history(Path(history))
-                      if r.get("val_iou") not in (None, "", "nan")]
+            validated = [r for r in read_history(Path(history)) if r.get("val_iou") not in (None, "", "nan")]
+            points = list(zip(cpu_hours(validated, threads).tolist(), (float(r["val_iou"]) for r in validated)))
             if points:
                 histories[job] = (points, entry.get("converged") is True)
     return sections().models(rows, _curves_svg(histories) if histories else "")

@@ -41,7 +41,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
-from nkf.train import TrainConfig, train, train_seconds, write_spec
+from nkf.train import TrainConfig, cpu_seconds, train, train_seconds, write_spec
 
 Log = Callable[[str], None]
 
@@ -75,6 +75,7 @@ def checkpoint_summary(path: Path) -> dict[str, Any]:
     return {"checkpoint": str(path), "shipped": CHECKPOINTS in path.parents, "zoo": zoo.ZOO in path.parents,
             "fine_tuned": bool(meta["train_config"].get("init")), "steps": meta.get("steps"), "batch_shapes": meta["train_config"].get("batch_shapes", 1),
             "threads": meta["train_config"].get("threads", 1), "train_seconds": train_seconds(path),
+            "cpu_seconds": cpu_seconds(path),
             "val_iou": meta.get("val_iou"), "converged": (meta.get("convergence") or {}).get("converged"),
             "history": str(history) if history.is_file() else None}
 

@@ -43,7 +43,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import BuildSummary, build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, write_text_atomic
 from nkf.learned import config_from_dict, config_with_overrides
-from nkf.train import TIMING, TrainConfig, read_history, train_seconds
+from nkf.train import TIMING, TrainConfig, cpu_seconds, read_history
 
 ZOO = CHECKPOINTS / "zoo"
 # runs cut short by the end of a working session, committed so that another machine continues them
@@ -241,10 +241,10 @@ def publish(key: str, run: Path) -> dict[str, Any]:
     for name in ("model.pt", "history.csv", "curves.png", TIMING):
         if (Path(run) / name).is_file():
             shutil.copyfile(Path(run) / name, folder / name)
-    seconds = train_seconds(folder / "model.pt")
+    cpu = cpu_seconds(folder / "model.pt")
     threads = meta["train_config"]["threads"]
     entry = {"job": key, "command": command(key), "steps": meta["steps"], "shapes_per_step": meta["train_config"]["batch_shapes"],
-             "cpu_hours": None if seconds is None else seconds * threads / 3600, "threads": threads,
+             "cpu_hours": None if cpu is None else cpu / 3600, "threads": threads,
              "sha256": sha256(folder / "model.pt"), "val_iou": meta.get("val_iou"),
              "selected_step": meta.get("selected_step"), "convergence": meta.get("convergence"),
              **({} if base is None else {"parent": base.key, "init_sha256": meta["init_sha256"]})}

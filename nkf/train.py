@@ -18,9 +18,10 @@ less than ``CONVERGED_GAIN`` validation IoU (:func:`convergence`).
 Checkpoints hold everything needed to resume after a kill (model, optimiser,
 step, RNG states, history) and the configs and data the model was trained on;
 they load with ``torch.load(..., weights_only=True)``.  Under ``torchrun`` the shapes of a step are
-shared between the ranks (nkf.parallel) and rank 0 alone writes files; the ``seconds`` that
-histories and ``timing.json`` keep are optimiser-step seconds summed over the ranks, so that
-seconds x threads stays the run's CPU time.  With one shape per step
+shared between the ranks (nkf.parallel) and rank 0 alone writes files.  Histories and
+``timing.json`` keep optimiser-step wall seconds (``seconds``) and CPU seconds (``cpu_seconds``:
+wall x threads x ranks, summed as they were when each step ran, so a run resumed with other
+threads or ranks still adds up).  With one shape per step
 the weights wander, so the shipped ``model.pt`` holds the weights of the best
 validation IoU (validation shapes only; the test split is never looked at).
 """
@@ -238,9 +239,10 @@ def read_history(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-def cpu_hours(history: list[dict[str, float]], threads: int) -> np.ndarray:
-    """CPU hours at each history row: optimiser-step wall seconds times the run's threads."""
-    return np.array([r["seconds"] for r in history]) * threads / 3600.0
+def cpu_hours(history: list[dict[str, Any]], threads: int) -> np.ndarray:
+    """CPU hours at each history row: its ``cpu_seconds``, or (rows written before them) wall seconds x ``threads``."""
+    return np.array([float(r["cpu_seconds"]) if r.get("cpu_seconds") not in (None, "") else float(r["seconds"]) * threads
+                     for r in history]) / 3600.0
 
 
 def write_curves(history: list[dict[str, float]], out: Path, threads: int = 1) -> None:
@@ -273,7 +275,7 @@ def write_curves(history: list[dict[str, float]], out: Path, threads: int = 1) -
         ax2.plot(steps[rows], [history[i]["val_iou"] for i in rows], "o-", color="tab:orange", label="validation IoU")
         ax2.set_ylabel("validation IoU")
         right.plot(cpu_hours(history, threads)[rows], [history[i]["val_iou"] for i in rows], "o-", color="tab:orange")
-    right.set_xlabel(f"CPU hours ({threads} thread{'s' if threads > 1 else ''} x wall time)")
+    right.set_xlabel("CPU hours (threads x ranks x wall time)")
     right.set_ylabel("validation IoU")
     right.grid(alpha=0.3)
     # one legend above the axes, where it covers neither curve
@@ -335,6 +337,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     rng = np.random.default_rng(config.seed)
     torch.manual_seed(config.seed)
     step, history = 0, []
+    stored_threads = config.threads  # of the steps in a resumed history (rows written before cpu_seconds)
     best_iou, best_step = -1.0, 0
     meta = {"model": model_name, "model_config": json.loads(json.dumps(dataclasses.asdict(model_config))),
             "train_config": json.loads(json.dumps(dataclasses.asdict(config))),
@@ -362,17 +365,19 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         if averaged is not None:
             averaged.load_state_dict(state["ema"])
         step, history = state["step"], state["history"]
+        stored_threads = state["meta"]["train_config"].get("threads", 1)
         best_iou, best_step = state.get("best_iou", -1.0), state.get("best_step", 0)
         rng.bit_generator.state = json.loads(state["numpy_rng"])
         torch.set_rng_state(state["torch_rng"])
     if config.init and not history and val_names and ranks.main:
         # a fine-tune's curve starts from its initial weights' validation IoU (step 0), so it shows what it gained
-        history.append({"step": 0, "lr": 0.0, "seconds": 0.0,
+        history.append({"step": 0, "lr": 0.0, "seconds": 0.0, "cpu_seconds": 0.0,
                         "val_iou": validation_iou(judged, cache, val_names, config, device)})
         best_iou = history[0]["val_iou"]
         _save_atomic({"model": {k: v.detach().cpu().clone() for k, v in judged.state_dict().items()},
                       "step": 0, "val_iou": best_iou}, out / "best.pt")
     seconds = history[-1]["seconds"] if history else 0.0
+    cpu = float(cpu_hours(history[-1:], stored_threads)[0] * 3600) if history else 0.0
     steps = range(step, config.steps)
     iterator = progress(steps, config.steps, step) if progress else steps
     model.train()
@@ -398,8 +403,11 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
         optimiser.step()
         if averaged is not None:
             averaged.update_parameters(model)
-        seconds += (time.perf_counter() - start) * ranks.size  # process-seconds: CPU h = seconds x threads
-        record = {"step": step + 1, **parts, "lr": optimiser.param_groups[0]["lr"], "seconds": seconds}
+        wall = time.perf_counter() - start
+        seconds += wall
+        cpu += wall * config.threads * ranks.size
+        record = {"step": step + 1, **parts, "lr": optimiser.param_groups[0]["lr"], "seconds": seconds,
+                  "cpu_seconds": cpu}
         if ranks.main and val_names and ((step + 1) % config.val_every == 0 or step + 1 == config.steps):
             record["val_iou"] = validation_iou(judged, cache, val_names, config, device)
             if record["val_iou"] > best_iou:
@@ -415,7 +423,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
                           "torch_rng": torch.get_rng_state(), "meta": meta, "best_iou": best_iou,
                           "best_step": best_step, **({} if averaged is None else {"ema": averaged.state_dict()})},
                          last)
-            write_curves(history, out, config.threads)
+            write_curves(history, out, stored_threads)
     if not ranks.main:  # rank 0 writes model.pt; the others return what it wrote
         parallel.leave(ranks)
         final = torch.load(out / "model.pt", weights_only=True, map_location="cpu")
@@ -433,9 +441,9 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     # model.pt's bytes name the model in result keys (its hash), so they must not hold wall-clock time:
     # the same run, killed and resumed or not, writes the same file; its seconds go to timing.json, first,
     # so that a finished model.pt always has them
-    write_text_atomic(out / TIMING, dumps_json({"train_seconds": seconds, "steps": config.steps}))
+    write_text_atomic(out / TIMING, dumps_json({"train_seconds": seconds, "cpu_seconds": cpu, "steps": config.steps}))
     _save_atomic(final, out / "model.pt")
-    write_curves(history, out, config.threads)
+    write_curves(history, out, stored_threads)
     parallel.leave(ranks)
     return {**final, "meta": {**final["meta"], "train_seconds": seconds}}
 
@@ -471,6 +479,16 @@ def read_spec(path: Path) -> RunSpec:
                        int(spec.get("torch_seed", 0)))
     except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
         raise ValueError(f"{path}: not a training spec written by nkf-bench ({type(exc).__name__}: {exc})") from None
+
+
+def cpu_seconds(checkpoint: Path) -> float | None:
+    """CPU seconds of a ``model.pt`` (all ranks and threads): from its ``timing.json``, else wall x threads."""
+    timing = Path(checkpoint).with_name(TIMING)
+    if timing.is_file() and "cpu_seconds" in json.loads(timing.read_text()):
+        return json.loads(timing.read_text())["cpu_seconds"]
+    seconds = train_seconds(checkpoint)
+    threads = torch.load(checkpoint, weights_only=True, map_location="cpu")["meta"]["train_config"].get("threads", 1)
+    return None if seconds is None else seconds * threads
 
 
 def train_seconds(checkpoint: Path) -> float | None:

@@ -23,7 +23,7 @@ from data_gen.shapefiles import SampleConfig
 from nkf.backbone import BackboneConfig
 from nkf.extraction import ExtractionConfig
 from nkf.model import NeuralKernelField, NKFConfig
-from nkf.train import TrainConfig, read_spec, train, write_spec
+from nkf.train import TrainConfig, read_history, read_spec, train, write_spec
 
 pytestmark = pytest.mark.slow
 
@@ -164,6 +164,12 @@ def test_torchrun_ranks_share_a_step_like_one_process_with_the_whole_batch(tmp_p
     again = NeuralKernelField(NKFConfig(backbone=SMALL))
     train(again, "nkf", again.config, config, tmp_path / "resumed")
     _close(_weights(tmp_path / "one"), _weights(tmp_path / "resumed"))
+    # CPU seconds count both ranks while two ran the steps, one after
+    rows = read_history(tmp_path / "resumed" / "history.csv")
+    wall = [float(r["seconds"]) for r in rows]
+    cpu = [float(r["cpu_seconds"]) for r in rows]
+    assert cpu[2] == pytest.approx(2 * wall[2], rel=1e-6)
+    assert cpu[4] - cpu[2] == pytest.approx(wall[4] - wall[2], rel=1e-6)
 
 
 def test_more_ranks_than_shapes_is_refused(tmp_path, tiny_train_dataset, monkeypatch):
