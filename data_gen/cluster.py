@@ -88,7 +88,8 @@ def describe(client: Any) -> str:
     """One line naming the cluster a command runs on ('' in-process), for its log."""
     if client is None:
         return ""
-    return f"Dask cluster {client.scheduler.address}: {workers_of(client)} workers"
+    n = workers_of(client)
+    return f"Dask cluster {client.scheduler.address}: {n} worker{'' if n == 1 else 's'}"
 
 
 def completed(client: Any, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
@@ -101,6 +102,8 @@ def completed(client: Any, fn: Callable[[Any], Any], items: Sequence[Any]) -> It
         i = index[future.key]
         if future.status == "finished":
             yield i, future.result()
+        elif future.status == "cancelled":  # the scheduler went away: what is stored stays, a rerun resumes
+            raise ClusterError("the cluster cancelled the remaining tasks (scheduler lost?); rerun to resume")
         else:
             exc = future.exception()
             name = type(exc).__name__
