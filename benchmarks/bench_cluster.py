@@ -180,7 +180,9 @@ def main() -> None:
     steps = shape_step_seconds()
     full = PRESETS["full"]
     needed = jobs(experiments(full, None))
-    train_total = sum(full.steps[j.model] * full.batch_shapes[j.model] * steps.get(j.model, np.nan) for j in needed)
+    timed = [j for j in needed if j.model in steps]
+    train_total = sum(full.steps[j.model] * full.batch_shapes[j.model] * steps[j.model] for j in timed)
+    untimed = Counter(j.model for j in needed if j.model not in steps)
     # per-worker rates at 2 workers (what a machine of `cores` cores sustains per core)
     per_worker = (two[0] / 2, two[1] / 2)
     print(f"\nfull preset: {shapes} shapes, {sum(rows.values())} rows "
@@ -189,7 +191,9 @@ def main() -> None:
           + ", ".join(f"{m} {s:.1f}" for m, s in sorted(seconds.items()))
           + f"; {', '.join(sorted(set(rows) - set(seconds)))} at this run's NS/SPSR {measured_ns:.1f}")
     print("  CPU seconds a training shape-step (zoo histories): "
-          + ", ".join(f"{m} {s:.2f}" for m, s in sorted(steps.items())))
+          + ", ".join(f"{m} {s:.2f}" for m, s in sorted(steps.items()))
+          + f"; training counts {len(timed)} of the {len(needed)} models"
+          + (f" (no zoo history: {', '.join(f'{m} x{n}' for m, n in untimed.items())})" if untimed else ""))
     print(f"  {'machines':>8} {'datagen h':>10} {'evaluation h':>13} {'training CPU h / machine':>25}")
     for n in (int(x) for x in args.machines.split(",")):
         workers = n * args.cores
