@@ -55,7 +55,8 @@ def join(device: torch.device) -> tuple[Ranks, torch.device]:
         device = torch.device("cuda", ranks.local)
         torch.cuda.set_device(device)
     if not dist.is_initialized():
-        dist.init_process_group("nccl" if device.type == "cuda" else "gloo", timeout=dt.timedelta(minutes=30))
+        # long enough for rank 0 to build a missing dataset or validate while the others wait
+        dist.init_process_group("nccl" if device.type == "cuda" else "gloo", timeout=dt.timedelta(hours=2))
     return ranks, device
 
 
