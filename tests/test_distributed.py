@@ -59,7 +59,12 @@ def _same_rows(a, b):
 def serial_rows(tmp_path_factory, tiny_dataset):
     """The rows of the serial run (in this process), for the cluster runs to match."""
     folder = tmp_path_factory.mktemp("serial")
-    assert run(_run_config(folder, tiny_dataset, "serial")).done == 8
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # the workers' arithmetic: other thread counts round sums differently
+    try:
+        assert run(_run_config(folder, tiny_dataset, "serial")).done == 8
+    finally:
+        torch.set_num_threads(threads)
     return _rows(folder / "serial.sqlite")
 
 
