@@ -406,7 +406,7 @@ def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) ->
     for label, (points, converged) in sorted(histories.items()):
         xs, ys = zip(*points)
         ax.plot(xs, ys, "o-" if converged else "o--", ms=3, label=label + ("" if converged else " (not converged)"))
-    ax.set_xlabel("CPU hours (threads x optimiser-step wall time)")
+    ax.set_xlabel("CPU hours (threads x ranks x optimiser-step wall time)")
     ax.set_ylabel("validation IoU")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
