@@ -28,6 +28,7 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from benchmarks import zoo
 from benchmarks.experiments import PRESETS, Entry, experiments, jobs
@@ -123,8 +124,6 @@ def shape_step_seconds() -> dict[str, float]:
         entry, history = folder / "entry.json", folder / "history.csv"
         if not (entry.is_file() and history.is_file()):
             continue
-        import torch
-
         meta = torch.load(folder / "model.pt", weights_only=True, map_location="cpu")["meta"]
         rows = read_history(history)
         config = meta["train_config"]
