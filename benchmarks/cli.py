@@ -366,9 +366,7 @@ def run_benchmark(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     from nkf.interface import InputError
 
     try:
-        with cluster.connect(cluster.from_args(args, parser)) as client:
-            if client is not None:
-                print(cluster.describe(client), file=sys.stderr)
+        with cluster.connect(cluster.from_args(args, parser), log=lambda line: print(line, file=sys.stderr)) as client:
             summary = run(config, progress, client)
     except (FileNotFoundError, KeyError, InputError, PluginError, cluster.ClusterError) as exc:
         print(f"nkf-bench: error: {exc.args[0] if exc.args else exc}", file=sys.stderr)
@@ -441,9 +439,7 @@ def run_reproduce(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     extra = tuple(_resolve_methods(args.extra_methods, "--extra-methods", parser)) if args.extra_methods else ()
     paths = Paths.of(preset, args.out, args.data)
     try:
-        with cluster.connect(cluster.from_args(args, parser)) as client:
-            if client is not None:
-                print(cluster.describe(client), flush=True)
+        with cluster.connect(cluster.from_args(args, parser), log=lambda line: print(line, flush=True)) as client:
             reproduce(names, preset, paths, threads=args.threads, log=lambda line: print(line, flush=True),
                       retrain=args.retrain, trained_only=args.trained_only, extra_methods=extra, client=client,
                       train_launcher=args.train_launcher)

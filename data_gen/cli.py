@@ -138,9 +138,8 @@ def run_build(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         return tqdm(results, total=total, desc=f"datagen {out}", unit="shape", disable=args.no_progress)
 
     try:
-        with cluster.connect(cluster.from_args(args, parser, local_workers=False)) as client:
-            if client is not None:
-                print(cluster.describe(client), file=sys.stderr)
+        with cluster.connect(cluster.from_args(args, parser, local_workers=False),
+                             log=lambda line: print(line, file=sys.stderr)) as client:
             summary = build_dataset(out, config, workers=args.workers, progress=progress, client=client)
     except (DatasetError, cluster.ClusterError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)

@@ -57,8 +57,11 @@ class Cluster:
 
 
 @contextmanager
-def connect(cluster: Cluster) -> Iterator[Any]:
-    """A ``distributed.Client`` of ``cluster`` for the duration of the block (None when in-process)."""
+def connect(cluster: Cluster, log: Callable[[str], None] | None = None) -> Iterator[Any]:
+    """A ``distributed.Client`` of ``cluster`` for the duration of the block (None when in-process).
+
+    ``log`` gets one line naming the cluster (:func:`describe`) once the client is open.
+    """
     if cluster.in_process:
         yield None
         return
@@ -70,12 +73,16 @@ def connect(cluster: Cluster) -> Iterator[Any]:
         except (OSError, TimeoutError) as exc:
             raise ClusterError(f"{cluster.scheduler}: no Dask scheduler answers there ({exc})") from None
         with client:
+            if log is not None:
+                log(describe(client))
             yield client
         return
     # single-threaded numerics in every worker (the nanny sets OMP_NUM_THREADS=1 by default)
     env = {name: str(cluster.threads) for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
     with LocalCluster(n_workers=cluster.workers, threads_per_worker=1, processes=True, dashboard_address=None,
                       env=env) as local, Client(local) as client:
+        if log is not None:
+            log(describe(client))
         yield client
 
 
