@@ -1,66 +1,98 @@
-"""One factor at a time, at a fixed CPU budget: what moves NKF's validation IoU?
+"""One factor at a time, at a fixed CPU budget: what moves a model's validation IoU?
 
-    python -m benchmarks.factor_study --hours 0.5 [--only grid48,width32] [--data data]
+    python -m benchmarks.factor_study [--model nkf|onet] --hours 0.5 [--only grid48,width32] [--data data]
 
-Each variant changes one thing of the zoo's NKF recipe (benchmarks.zoo): the grid (32^3 -> 48^3),
-the feature width (16 -> 32), the U-Net depth (3 -> 4 levels), the supervision points per shape
-(4000 -> 8000) or the shapes per step (4 -> 8).  Every run gets the same CPU hours: the script
-times a few steps of each variant first, then sets its step count to fill the budget, so a
-costlier variant takes fewer steps; the schedule (warm-up 10 %, cosine, EMA) scales with it.
+Each variant changes one thing of the zoo's recipe for the model's all-category job
+(benchmarks.zoo).  For NKF: the grid (32^3 -> 48^3), the feature width (16 -> 32), the U-Net
+depth (3 -> 4 levels), the supervision points per shape (4000 -> 8000) or the shapes per step
+(4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
+(5e-4 -> 1e-3 or 2e-3), the width (128 -> 256), the supervision points per shape (2048 -> 1024) or the
+shapes per step (32 -> 8).  Every run gets the same CPU hours: the script times a few steps of
+each variant first, then sets its step count to fill the budget, so a costlier variant takes
+fewer steps; the schedule (warm-up 10 %, cosine, EMA) scales with it.
 The plan (steps per variant) and each finished variant's result (validation IoU, its curve, CPU
-hours, convergence) go to ``checkpoints/factor_study.json``, which is committed: a rerun, on this
+hours, convergence) go to the model's study file (``checkpoints/factor_study.json`` for NKF,
+``checkpoints/factor_study_<model>.json`` otherwise), which is committed: a rerun, on this
 machine or another, trains only the variants without a result, resuming those whose run folder
-(``runs/study/<variant>``) is there.  Prints a markdown table of validation IoU (52 shapes) per
-variant against the baseline.
+(``runs/study/<model>/<variant>``) is there.  Several processes may share one study file, each
+with its own ``--only`` variants (e.g. one per core with ``--threads 1``): each writes only its
+variants, under a lock.  Prints a markdown table of validation IoU (52 shapes) per variant
+against the baseline.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import fcntl
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 
 from benchmarks import zoo
-from benchmarks.methods import MODELS
+from benchmarks.methods import CHECKPOINTS, MODELS
 from data_gen.files import dumps_json, write_text_atomic
 from nkf.learned import config_with_overrides
-from nkf.train import ShapeCache, draw_batch, loss_of, read_history, shape_names, train
+from nkf.train import ShapeCache, TrainConfig, draw_batch, loss_of, read_history, shape_names, train
 
-JOB = "nkf,all,noise=0,n=1000"
-STUDY = Path(__file__).resolve().parents[1] / "checkpoints" / "factor_study.json"
-# name -> (model config overrides, training config changes)
-VARIANTS: dict[str, tuple[dict, dict]] = {
-    "baseline": ({}, {}),
-    "grid48": ({"backbone.grid": 48}, {}),
-    "width32": ({"backbone.features": 32}, {}),
-    "depth4": ({"backbone.unet_channels": [16, 32, 64, 128]}, {}),
-    "volume8000": ({}, {"n_volume": 8000}),
-    "shapes8": ({}, {"batch_shapes": 8}),
+
+@dataclass(frozen=True)
+class Study:
+    """job: the zoo job whose recipe the variants change; variants: name -> (model config overrides,
+    training config changes), one factor each; path: the plan and results."""
+
+    job: str
+    variants: dict[str, tuple[dict, dict]]
+    path: Path
+
+    @property
+    def model(self) -> str:
+        return self.job.split(",")[0]
+
+
+STUDIES: dict[str, Study] = {
+    "nkf": Study("nkf,all,noise=0,n=1000", {
+        "baseline": ({}, {}),
+        "grid48": ({"backbone.grid": 48}, {}),
+        "width32": ({"backbone.features": 32}, {}),
+        "depth4": ({"backbone.unet_channels": [16, 32, 64, 128]}, {}),
+        "volume8000": ({}, {"n_volume": 8000}),
+        "shapes8": ({}, {"batch_shapes": 8}),
+    }, CHECKPOINTS / "factor_study.json"),
+    "onet": Study("onet,all,noise=0,n=1000", {
+        "baseline": ({}, {}),
+        "lr1e-3": ({}, {"lr": 1e-3}),
+        "lr2e-3": ({}, {"lr": 2e-3}),
+        "width256": ({"hidden": 256}, {}),
+        "volume1024": ({}, {"n_volume": 1024}),
+        "shapes8": ({}, {"batch_shapes": 8}),
+    }, CHECKPOINTS / "factor_study_onet.json"),
 }
 
 
-def variant_configs(name: str, data: Path, threads: int, steps: int):
+def variant_configs(study: Study, name: str, data: Path, threads: int, steps: int) -> tuple[Any, TrainConfig]:
     """(model config, TrainConfig) of one variant with ``steps`` steps."""
-    overrides, changes = VARIANTS[name]
-    job = zoo.zoo_jobs()[JOB]
-    model_config = config_with_overrides(MODELS["nkf"].config_type, {**dict(job.overrides), **overrides})
+    overrides, changes = study.variants[name]
+    job = zoo.zoo_jobs()[study.job]
+    model_config = config_with_overrides(MODELS[study.model].config_type, {**dict(job.overrides), **overrides})
     base = zoo.train_config(job, data, threads)
     config = dataclasses.replace(base, **changes, steps=steps, warmup=max(1, steps // 10),
                                  val_every=max(1, steps // 4), ema=min(base.ema, 1 - 10 / steps))
     return model_config, config
 
 
-def seconds_per_step(name: str, data: Path, threads: int, steps: int = 4) -> float:
+def seconds_per_step(study: Study, name: str, data: Path, threads: int, steps: int = 4) -> float:
     """Median wall seconds of one optimiser step of ``name`` (forward + backward of its shapes)."""
     torch.set_num_threads(threads)
-    model_config, config = variant_configs(name, data, threads, 100)
+    model_config, config = variant_configs(study, name, data, threads, 100)
     torch.manual_seed(0)
-    model = MODELS["nkf"].build(model_config)
+    model = MODELS[study.model].build(model_config)
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
     cache = ShapeCache(Path(config.dataset))
     names = shape_names(Path(config.dataset), "train", ())
@@ -78,11 +110,11 @@ def seconds_per_step(name: str, data: Path, threads: int, steps: int = 4) -> flo
     return float(np.median(times[1:]))  # the first step pays for loading shapes
 
 
-def run_variant(name: str, data: Path, threads: int, steps: int, out: Path) -> dict:
-    """Train (or resume, or just read back) one variant; what the study file keeps of it."""
-    model_config, config = variant_configs(name, data, threads, steps)
+def run_variant(study: Study, name: str, data: Path, threads: int, steps: int, out: Path) -> dict:
+    """Train (or resume, or just read back) one variant in ``out/name``; what the study file keeps of it."""
+    model_config, config = variant_configs(study, name, data, threads, steps)
     torch.manual_seed(0)
-    final = train(MODELS["nkf"].build(model_config), "nkf", model_config, config, out / name)
+    final = train(MODELS[study.model].build(model_config), study.model, model_config, config, out / name)
     meta = final["meta"]
     curve = [(int(r["step"]), round(float(r["val_iou"]), 4)) for r in read_history(out / name / "history.csv")
              if r.get("val_iou", "").strip()]
@@ -105,43 +137,74 @@ def table(study: dict, names: list[str]) -> str:
     return "\n".join(lines)
 
 
+@contextlib.contextmanager
+def locked(path: Path):
+    """Hold an exclusive lock beside ``path`` (processes sharing a study file take turns to update it)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def read_study(path: Path, hours: float, threads: int) -> dict:
+    """The study file at ``path`` (an empty plan for ``hours`` on ``threads`` when there is none).
+
+    Raises ValueError when it was planned for another budget or thread count."""
+    study = json.loads(path.read_text()) if path.is_file() else {"hours": hours, "threads": threads, "variants": {}}
+    if (study["hours"], study["threads"]) != (hours, threads):
+        raise ValueError(f"{path}: planned for {study['hours']} CPU hours on {study['threads']} threads; "
+                         "use another --study")
+    return study
+
+
+def update_study(path: Path, hours: float, threads: int, name: str, fields: dict) -> dict:
+    """Merge ``fields`` into variant ``name`` of the study file, under its lock; the whole study after."""
+    with locked(path):
+        study = read_study(path, hours, threads)
+        study["variants"].setdefault(name, {}).update(fields)
+        write_text_atomic(path, dumps_json(study))
+    return study
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", choices=sorted(STUDIES), default="nkf", help="whose recipe to vary")
     parser.add_argument("--hours", type=float, default=0.5, help="CPU hours per variant (threads x wall time)")
     parser.add_argument("--only", help="comma-separated variants (default: all)")
     parser.add_argument("--data", type=Path, default=Path("data"), help="where data/zoo is")
-    parser.add_argument("--out", type=Path, default=Path("runs/study"), help="the variants' run folders")
-    parser.add_argument("--study", type=Path, default=STUDY, help=f"plan and results (default {STUDY})")
+    parser.add_argument("--out", type=Path, default=Path("runs/study"), help="the variants' run folders go in OUT/MODEL")
+    parser.add_argument("--study", type=Path, help="plan and results (default: the model's file in checkpoints/)")
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args(argv)
-    names = [n for n in (args.only.split(",") if args.only else VARIANTS) if n]
-    unknown = sorted(set(names) - set(VARIANTS))
+    spec = STUDIES[args.model]
+    path = args.study or spec.path
+    names = [n for n in (args.only.split(",") if args.only else spec.variants) if n]
+    unknown = sorted(set(names) - set(spec.variants))
     if unknown:
-        parser.error(f"unknown variants {unknown}; known: {', '.join(VARIANTS)}")
-    study = (json.loads(args.study.read_text()) if args.study.is_file()
-             else {"hours": args.hours, "threads": args.threads, "variants": {}})
-    if (study["hours"], study["threads"]) != (args.hours, args.threads):
-        parser.error(f"{args.study}: planned for {study['hours']} CPU hours on {study['threads']} threads; "
-                     "use another --study")
-
-    def save():
-        args.study.parent.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(args.study, dumps_json(study))
+        parser.error(f"unknown {args.model} variants {unknown}; known: {', '.join(spec.variants)}")
+    try:
+        with locked(path):
+            study = read_study(path, args.hours, args.threads)
+    except ValueError as exc:
+        parser.error(str(exc))
 
     for name in names:
         if name not in study["variants"]:
-            per_step = seconds_per_step(name, args.data, args.threads)
+            per_step = seconds_per_step(spec, name, args.data, args.threads)
             steps = max(8, int(args.hours * 3600 / args.threads / per_step))
-            study["variants"][name] = {"seconds_per_step": round(per_step, 3), "steps": steps}
-            save()
+            study = update_study(path, args.hours, args.threads, name,
+                                 {"seconds_per_step": round(per_step, 3), "steps": steps})
             print(f"{name}: {per_step:.2f} s/step -> {steps} steps", flush=True)
     for name in names:
         variant = study["variants"][name]
         if "val_iou" not in variant:
-            variant.update(run_variant(name, args.data, args.threads, variant["steps"], args.out))
-            save()
-            print(f"{name}: validation IoU {variant['val_iou']:.4f}", flush=True)
-    print("\n" + table(study, [n for n in VARIANTS if n in study["variants"]]))
+            result = run_variant(spec, name, args.data, args.threads, variant["steps"], args.out / args.model)
+            study = update_study(path, args.hours, args.threads, name, result)
+            print(f"{name}: validation IoU {result['val_iou']:.4f}", flush=True)
+    print("\n" + table(study, [n for n in spec.variants if n in study["variants"]]))
     return 0
 
 

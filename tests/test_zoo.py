@@ -109,17 +109,41 @@ def test_a_fine_tune_starts_from_its_published_parent_and_goes_stale_with_it(tmp
         zoo.publish(child.key, run)
 
 
-def test_each_study_variant_changes_one_factor_of_the_zoo_recipe():
+def _fields(config, prefix=""):
+    """A dataclass's leaf fields by dotted name."""
+    out = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        out.update(_fields(value, f"{prefix}{f.name}.") if dataclasses.is_dataclass(value) else {prefix + f.name: value})
+    return out
+
+
+@pytest.mark.parametrize("model", ["nkf", "onet"])
+def test_each_study_variant_changes_one_factor_of_the_zoo_recipe(model):
     from benchmarks import factor_study
 
-    base_model, base_train = factor_study.variant_configs("baseline", "data", 2, 400)
+    study = factor_study.STUDIES[model]
+    assert study.model == model and study.job in zoo.zoo_jobs()
+    base_model, base_train = factor_study.variant_configs(study, "baseline", "data", 2, 400)
     assert base_train.steps == 400 and base_train.warmup == 40 and base_train.schedule == "cosine"
-    for name in factor_study.VARIANTS:
-        model, config = factor_study.variant_configs(name, "data", 2, 400)
-        changed = [f.name for f in dataclasses.fields(config) if getattr(config, f.name) != getattr(base_train, f.name)]
-        changed += [f"backbone.{f.name}" for f in dataclasses.fields(model.backbone)
-                    if getattr(model.backbone, f.name) != getattr(base_model.backbone, f.name)]
+    assert base_train.lr == zoo.RECIPES[model].lr and base_train.batch_shapes == zoo.RECIPES[model].batch_shapes
+    base = {**_fields(base_model, "model."), **_fields(base_train)}
+    for name in study.variants:
+        model_config, config = factor_study.variant_configs(study, name, "data", 2, 400)
+        changed = [k for k, v in {**_fields(model_config, "model."), **_fields(config)}.items() if v != base[k]]
         assert len(changed) == (name != "baseline"), (name, changed)
+
+
+def test_processes_sharing_a_study_file_keep_each_others_variants(tmp_path):
+    from benchmarks.factor_study import update_study
+
+    path = tmp_path / "study.json"
+    update_study(path, 0.4, 1, "baseline", {"steps": 500})
+    update_study(path, 0.4, 1, "lr2e-3", {"steps": 480})  # another process's variant
+    study = update_study(path, 0.4, 1, "baseline", {"val_iou": 0.3})
+    assert study["variants"] == {"baseline": {"steps": 500, "val_iou": 0.3}, "lr2e-3": {"steps": 480}}
+    with pytest.raises(ValueError, match="planned for 0.4 CPU hours on 1 threads"):
+        update_study(path, 0.5, 1, "baseline", {})
 
 
 def test_learned_methods_default_to_the_zoo_model_where_it_has_one():
