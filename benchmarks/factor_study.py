@@ -6,8 +6,8 @@ Each variant changes one thing of the zoo's recipe for the model's all-category 
 (benchmarks.zoo).  For NKF: the grid (32^3 -> 48^3), the feature width (16 -> 32), the U-Net
 depth (3 -> 4 levels), the supervision points per shape (4000 -> 8000) or the shapes per step
 (4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
-(5e-4 -> 1e-3 or 2e-3), the width (128 -> 256), the supervision points per shape (2048 -> 1024) or the
-shapes per step (32 -> 8).  Every run gets the same CPU hours: the script times a few steps of
+(5e-4 -> 1e-3 or 2e-3), the supervision points per shape (2048 -> 1024) or the shapes per step
+(32 -> 8).  Every run gets the same CPU hours: the script times a few steps of
 each variant first, then sets its step count to fill the budget, so a costlier variant takes
 fewer steps; the schedule (warm-up 10 %, cosine, EMA) scales with it.
 The plan (steps per variant) and each finished variant's result (validation IoU, its curve, CPU
@@ -69,7 +69,6 @@ STUDIES: dict[str, Study] = {
         "baseline": ({}, {}),
         "lr1e-3": ({}, {"lr": 1e-3}),
         "lr2e-3": ({}, {"lr": 2e-3}),
-        "width256": ({"hidden": 256}, {}),
         "volume1024": ({}, {"n_volume": 1024}),
         "shapes8": ({}, {"batch_shapes": 8}),
     }, CHECKPOINTS / "factor_study_onet.json"),
@@ -87,27 +86,30 @@ def variant_configs(study: Study, name: str, data: Path, threads: int, steps: in
     return model_config, config
 
 
-def seconds_per_step(study: Study, name: str, data: Path, threads: int, steps: int = 4) -> float:
-    """Median wall seconds of one optimiser step of ``name`` (forward + backward of its shapes)."""
+def seconds_per_step(study: Study, name: str, data: Path, threads: int, steps: int = 6) -> float:
+    """Least wall seconds of one optimiser step of ``name`` (forward + backward of its shapes)."""
     torch.set_num_threads(threads)
     model_config, config = variant_configs(study, name, data, threads, 100)
     torch.manual_seed(0)
     model = MODELS[study.model].build(model_config)
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-4)
     cache = ShapeCache(Path(config.dataset))
-    names = shape_names(Path(config.dataset), "train", ())
+    # every timed step reuses the first step's shapes: a training run soon holds all its shapes in memory,
+    # so loading them (which the first step pays for, and which costs as much as a step of 32 OccNet
+    # shapes) is not part of a step's price
+    names = shape_names(Path(config.dataset), "train", ())[:config.batch_shapes]
     rng = np.random.default_rng(0)
     times = []
     for _ in range(steps + 1):
         start = time.perf_counter()
         optimiser.zero_grad()
-        for _ in range(config.batch_shapes):
-            batch = draw_batch(cache[names[int(rng.integers(len(names)))]], config, rng, torch.device("cpu"))
+        for name in names:
+            batch = draw_batch(cache[name], config, rng, torch.device("cpu"))
             loss, _ = loss_of(model, batch, config.l1_weight)
             (loss / config.batch_shapes).backward()
         optimiser.step()
         times.append(time.perf_counter() - start)
-    return float(np.median(times[1:]))  # the first step pays for loading shapes
+    return float(min(times[1:]))  # the least: a busy machine only ever adds time
 
 
 def run_variant(study: Study, name: str, data: Path, threads: int, steps: int, out: Path) -> dict:
@@ -127,7 +129,7 @@ def table(study: dict, names: list[str]) -> str:
     """Markdown: each variant's budget, validation IoU and its difference from the baseline."""
     done = {n: study["variants"][n] for n in names if "val_iou" in study["variants"].get(n, {})}
     base = done.get("baseline", {}).get("val_iou")
-    lines = [f"{study['hours']} CPU hours per variant, planned from a timing of 4 steps ({study['threads']} threads)",
+    lines = [f"{study['hours']} CPU hours per variant, planned from a timing of 6 steps ({study['threads']} threads)",
              "", "| variant | steps x shapes | s/step (timed) | CPU h of steps | validation IoU (52 shapes) "
              "| vs baseline | converged |", "|---|---|---|---|---|---|---|"]
     for name, v in done.items():
@@ -135,6 +137,17 @@ def table(study: dict, names: list[str]) -> str:
         lines.append(f"| {name} | {v['steps']} x {v['batch_shapes']} | {v['seconds_per_step']:.2f} | {v['cpu_hours']:.2f} "
                      f"| {v['val_iou']:.4f} | {delta} | {'yes' if v['converged'] else 'no'} |")
     return "\n".join(lines)
+
+
+# training settings that change what a step computes with, not what it costs
+COST_FREE = frozenset({"lr"})
+
+
+def same_cost_as(study: Study, name: str) -> str:
+    """The variant whose timing plans ``name``: the baseline for a variant that changes only a
+    cost-free setting (its steps are the baseline's, whatever a busy machine did to a timing), else itself."""
+    overrides, changes = study.variants[name]
+    return "baseline" if not overrides and set(changes) <= COST_FREE else name
 
 
 @contextlib.contextmanager
@@ -193,7 +206,11 @@ def main(argv: list[str] | None = None) -> int:
 
     for name in names:
         if name not in study["variants"]:
-            per_step = seconds_per_step(spec, name, args.data, args.threads)
+            twin = same_cost_as(spec, name)
+            if twin in study["variants"]:
+                per_step = study["variants"][twin]["seconds_per_step"]
+            else:
+                per_step = seconds_per_step(spec, twin, args.data, args.threads)
             steps = max(8, int(args.hours * 3600 / args.threads / per_step))
             study = update_study(path, args.hours, args.threads, name,
                                  {"seconds_per_step": round(per_step, 3), "steps": steps})

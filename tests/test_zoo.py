@@ -134,6 +134,14 @@ def test_each_study_variant_changes_one_factor_of_the_zoo_recipe(model):
         assert len(changed) == (name != "baseline"), (name, changed)
 
 
+def test_a_step_size_variant_is_planned_with_the_baselines_timing():
+    from benchmarks.factor_study import STUDIES, same_cost_as
+
+    onet = STUDIES["onet"]
+    assert same_cost_as(onet, "lr2e-3") == "baseline"  # same computation, so the same steps per budget
+    assert same_cost_as(onet, "shapes8") == "shapes8" and same_cost_as(STUDIES["nkf"], "grid48") == "grid48"
+
+
 def test_processes_sharing_a_study_file_keep_each_others_variants(tmp_path):
     from benchmarks.factor_study import update_study
 
