@@ -65,6 +65,15 @@ def connect(cluster: Cluster, log: Callable[[str], None] | None = None) -> Itera
     if cluster.in_process:
         yield None
         return
+    with _open(cluster) as client:
+        if log is not None:
+            log(describe(client))
+        yield client
+
+
+@contextmanager
+def _open(cluster: Cluster) -> Iterator[Any]:
+    """A client of the running scheduler ``cluster`` names, or of a LocalCluster started for the block."""
     from distributed import Client, LocalCluster
 
     if cluster.scheduler:
@@ -73,16 +82,12 @@ def connect(cluster: Cluster, log: Callable[[str], None] | None = None) -> Itera
         except (OSError, TimeoutError) as exc:
             raise ClusterError(f"{cluster.scheduler}: no Dask scheduler answers there ({exc})") from None
         with client:
-            if log is not None:
-                log(describe(client))
             yield client
         return
     # single-threaded numerics in every worker (the nanny sets OMP_NUM_THREADS=1 by default)
     env = {name: str(cluster.threads) for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")}
     with LocalCluster(n_workers=cluster.workers, threads_per_worker=1, processes=True, dashboard_address=None,
                       env=env) as local, Client(local) as client:
-        if log is not None:
-            log(describe(client))
         yield client
 
 
