@@ -7,7 +7,7 @@ Each variant changes one thing of the zoo's recipe for the model's all-category 
 depth (3 -> 4 levels), the supervision points per shape (4000 -> 8000) or the shapes per step
 (4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
 (5e-4 -> 1e-3 or 2e-3), the supervision points per shape (2048 -> 1024) or the shapes per step
-(32 -> 8).  Every run gets the same CPU hours: the script times a few steps of
+(32 -> 8 or 4).  Every run gets the same CPU hours: the script times a few steps of
 each variant first, then sets its step count to fill the budget, so a costlier variant takes
 fewer steps; the schedule (warm-up 10 %, cosine, EMA) scales with it.
 The plan (steps per variant) and each finished variant's result (validation IoU, its curve, CPU
@@ -71,6 +71,7 @@ STUDIES: dict[str, Study] = {
         "lr2e-3": ({}, {"lr": 2e-3}),
         "volume1024": ({}, {"n_volume": 1024}),
         "shapes8": ({}, {"batch_shapes": 8}),
+        "shapes4": ({}, {"batch_shapes": 4}),
     }, CHECKPOINTS / "factor_study_onet.json"),
 }
 
