@@ -16,8 +16,10 @@ hours, convergence) go to the model's study file (``checkpoints/factor_study.jso
 machine or another, trains only the variants without a result, resuming those whose run folder
 (``runs/study/<model>/<variant>``) is there.  Several processes may share one study file, each
 with its own ``--only`` variants (e.g. one per core with ``--threads 1``): each writes only its
-variants, under a lock.  Prints a markdown table of validation IoU (52 shapes) per variant
-against the baseline.
+variants, under a lock.  A process keeps its variants' training shapes in memory (about 7 GB for
+the zoo's 1300), and one that runs several variants in turn may hold two sets: on 24 GiB, run one
+variant per process and two processes at a time.  Prints a markdown table of validation IoU
+(52 shapes) per variant against the baseline.
 """
 
 from __future__ import annotations
@@ -130,7 +132,7 @@ def table(study: dict, names: list[str]) -> str:
     """Markdown: each variant's budget, validation IoU and its difference from the baseline."""
     done = {n: study["variants"][n] for n in names if "val_iou" in study["variants"].get(n, {})}
     base = done.get("baseline", {}).get("val_iou")
-    lines = [f"{study['hours']} CPU hours per variant, planned from a timing of 6 steps ({study['threads']} threads)",
+    lines = [f"{study['hours']} CPU hours per variant, planned from a timing of a few steps ({study['threads']} threads)",
              "", "| variant | steps x shapes | s/step (timed) | CPU h of steps | validation IoU (52 shapes) "
              "| vs baseline | converged |", "|---|---|---|---|---|---|---|"]
     for name, v in done.items():
