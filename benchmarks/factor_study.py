@@ -7,9 +7,10 @@ Each variant changes one thing of the zoo's recipe for the model's all-category 
 depth (3 -> 4 levels), the supervision points per shape (4000 -> 8000) or the shapes per step
 (4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
 (5e-4 -> 1e-3 or 2e-3), the supervision points per shape (2048 -> 1024) or the shapes per step
-(32 -> 8 or 4).  Every run gets the same CPU hours: the script times a few steps of
-each variant first, then sets its step count to fill the budget, so a costlier variant takes
-fewer steps; the schedule (warm-up 10 %, cosine, EMA) scales with it.
+(32 -> 8 or 4); then, as combinations, 4 shapes a step at the larger step sizes.  Every run
+gets the same CPU hours: the script times a few steps of each variant first, then sets its step
+count to fill the budget, so a costlier variant takes fewer steps; the schedule (warm-up 10 %,
+cosine, EMA) scales with it.
 The plan (steps per variant) and each finished variant's result (validation IoU, its curve, CPU
 hours, convergence) go to the model's study file (``checkpoints/factor_study.json`` for NKF,
 ``checkpoints/factor_study_<model>.json`` otherwise), which is committed: a rerun, on this
@@ -30,7 +31,7 @@ import dataclasses
 import fcntl
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,15 +48,32 @@ from nkf.train import ShapeCache, TrainConfig, draw_batch, loss_of, read_history
 @dataclass(frozen=True)
 class Study:
     """job: the zoo job whose recipe the variants change; variants: name -> (model config overrides,
-    training config changes), one factor each; path: the plan and results."""
+    training config changes), one factor each; path: the plan and results; combinations: name -> the
+    one-factor variants it applies together (measured once the single factors are)."""
 
     job: str
     variants: dict[str, tuple[dict, dict]]
     path: Path
+    combinations: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     @property
     def model(self) -> str:
         return self.job.split(",")[0]
+
+    @property
+    def names(self) -> list[str]:
+        """Every variant: the one-factor ones, then the combinations."""
+        return [*self.variants, *self.combinations]
+
+    def changes(self, name: str) -> tuple[dict, dict]:
+        """(model config overrides, training config changes) of a variant or a combination."""
+        if name in self.variants:
+            return self.variants[name]
+        overrides, changes = {}, {}
+        for part in self.combinations[name]:
+            overrides.update(self.variants[part][0])
+            changes.update(self.variants[part][1])
+        return overrides, changes
 
 
 STUDIES: dict[str, Study] = {
@@ -74,13 +92,15 @@ STUDIES: dict[str, Study] = {
         "volume1024": ({}, {"n_volume": 1024}),
         "shapes8": ({}, {"batch_shapes": 8}),
         "shapes4": ({}, {"batch_shapes": 4}),
-    }, CHECKPOINTS / "factor_study_onet.json"),
+    }, CHECKPOINTS / "factor_study_onet.json",
+        # the two levers that moved OccNet, together
+        {"shapes4+lr1e-3": ("shapes4", "lr1e-3"), "shapes4+lr2e-3": ("shapes4", "lr2e-3")}),
 }
 
 
 def variant_configs(study: Study, name: str, data: Path, threads: int, steps: int) -> tuple[Any, TrainConfig]:
     """(model config, TrainConfig) of one variant with ``steps`` steps."""
-    overrides, changes = study.variants[name]
+    overrides, changes = study.changes(name)
     job = zoo.zoo_jobs()[study.job]
     model_config = config_with_overrides(MODELS[study.model].config_type, {**dict(job.overrides), **overrides})
     base = zoo.train_config(job, data, threads)
@@ -148,7 +168,11 @@ COST_FREE = frozenset({"lr"})
 
 def same_cost_as(study: Study, name: str) -> str:
     """The variant whose timing plans ``name``: the baseline for a variant that changes only a
-    cost-free setting (its steps are the baseline's, whatever a busy machine did to a timing), else itself."""
+    cost-free setting (its steps are the baseline's, whatever a busy machine did to a timing), the one
+    costly part of a combination whose other parts are cost-free, else itself."""
+    if name in study.combinations:
+        costly = {same_cost_as(study, part) for part in study.combinations[name]} - {"baseline"}
+        return costly.pop() if len(costly) == 1 else name if costly else "baseline"
     overrides, changes = study.variants[name]
     return "baseline" if not overrides and set(changes) <= COST_FREE else name
 
@@ -197,10 +221,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     spec = STUDIES[args.model]
     path = args.study or spec.path
-    names = [n for n in (args.only.split(",") if args.only else spec.variants) if n]
-    unknown = sorted(set(names) - set(spec.variants))
+    names = [n for n in (args.only.split(",") if args.only else spec.names) if n]
+    unknown = sorted(set(names) - set(spec.names))
     if unknown:
-        parser.error(f"unknown {args.model} variants {unknown}; known: {', '.join(spec.variants)}")
+        parser.error(f"unknown {args.model} variants {unknown}; known: {', '.join(spec.names)}")
     try:
         with locked(path):
             study = read_study(path, args.hours, args.threads)
@@ -224,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
             result = run_variant(spec, name, args.data, args.threads, variant["steps"], args.out / args.model)
             study = update_study(path, args.hours, args.threads, name, result)
             print(f"{name}: validation IoU {result['val_iou']:.4f}", flush=True)
-    print("\n" + table(study, [n for n in spec.variants if n in study["variants"]]))
+    print("\n" + table(study, [n for n in spec.names if n in study["variants"]]))
     return 0
 
 

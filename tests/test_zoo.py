@@ -140,6 +140,27 @@ def test_a_step_size_variant_is_planned_with_the_baselines_timing():
     onet = STUDIES["onet"]
     assert same_cost_as(onet, "lr2e-3") == "baseline"  # same computation, so the same steps per budget
     assert same_cost_as(onet, "shapes8") == "shapes8" and same_cost_as(STUDIES["nkf"], "grid48") == "grid48"
+    # a combination costs what its one costly part costs
+    assert same_cost_as(onet, "shapes4+lr2e-3") == "shapes4"
+
+
+def test_a_combination_changes_exactly_its_parts_factors():
+    from benchmarks import factor_study
+
+    study = factor_study.STUDIES["onet"]
+    assert study.combinations and set(study.names) >= set(study.combinations)
+
+    def fields(name):
+        model_config, config = factor_study.variant_configs(study, name, "data", 1, 400)
+        return {**_fields(model_config, "model."), **_fields(config)}
+
+    base = fields("baseline")
+    for name, parts in study.combinations.items():
+        combined = fields(name)
+        changed = {k for k, v in combined.items() if v != base[k]}
+        expected = {k for part in parts for k, v in fields(part).items() if v != base[k]}
+        assert changed == expected and len(changed) == len(parts), (name, changed)
+        assert all(combined[k] == fields(part)[k] for part in parts for k in expected if fields(part)[k] != base[k])
 
 
 def test_processes_sharing_a_study_file_keep_each_others_variants(tmp_path):
