@@ -515,18 +515,8 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         published = zoo.entries()
         for key, job in known.items():
             recipe, base = zoo.recipe(job), zoo.parent(job)
-            entry, run = published.get(key), zoo.in_progress(key)
-            if entry is not None:
-                converged = (entry.get("convergence") or {}).get("converged")
-                state = (f"published: {entry['steps']} steps, {entry['cpu_hours']:.2f} CPU h, validation IoU "
-                         f"{entry['val_iou']:.3f}, {'converged' if converged else 'not converged'}")
-            elif run is not None:
-                state = f"in progress: step {run['step']} of {recipe.steps}" + (
-                    "" if run["val_iou"] is None else f", validation IoU {run['val_iou']:.3f} at step {run['val_step']}")
-            else:
-                state = "not trained"
             start = "" if base is None else f" from {base.key}"
-            print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes{start}  {state}")
+            print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes{start}  {zoo.state(job, published.get(key))}")
         return 0
     if args.key not in known:
         parser.error(f"{args.key!r} is not a zoo job (see `nkf-bench zoo list`)")

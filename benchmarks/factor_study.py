@@ -3,7 +3,7 @@
     python -m benchmarks.factor_study [--model nkf|onet] --hours 0.5 [--only grid48,width32] [--data data]
 
 Each variant changes one thing of the zoo's recipe for the model's all-category job
-(benchmarks.zoo).  For NKF: the grid (32^3 -> 48^3), the feature width (16 -> 32), the U-Net
+(benchmarks.zoo; for OccNet, the recipe the zoo had before this study).  For NKF: the grid (32^3 -> 48^3), the feature width (16 -> 32), the U-Net
 depth (3 -> 4 levels), the supervision points per shape (4000 -> 8000) or the shapes per step
 (4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
 (5e-4 -> 1e-3 or 2e-3), the supervision points per shape (2048 -> 1024) or the shapes per step
@@ -49,12 +49,14 @@ from nkf.train import ShapeCache, TrainConfig, draw_batch, loss_of, read_history
 class Study:
     """job: the zoo job whose recipe the variants change; variants: name -> (model config overrides,
     training config changes), one factor each; path: the plan and results; combinations: name -> the
-    one-factor variants it applies together (measured once the single factors are)."""
+    one-factor variants it applies together (measured once the single factors are); recipe: the
+    training recipe the variants change (default: the zoo's, which a study's result may replace)."""
 
     job: str
     variants: dict[str, tuple[dict, dict]]
     path: Path
     combinations: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    recipe: zoo.Recipe | None = None
 
     @property
     def model(self) -> str:
@@ -94,7 +96,8 @@ STUDIES: dict[str, Study] = {
         "shapes4": ({}, {"batch_shapes": 4}),
     }, CHECKPOINTS / "factor_study_onet.json",
         # the two levers that moved OccNet, together
-        {"shapes4+lr1e-3": ("shapes4", "lr1e-3"), "shapes4+lr2e-3": ("shapes4", "lr2e-3")}),
+        {"shapes4+lr1e-3": ("shapes4", "lr1e-3"), "shapes4+lr2e-3": ("shapes4", "lr2e-3")},
+        recipe=zoo.ONET_BEFORE_STUDY),
 }
 
 
@@ -103,7 +106,7 @@ def variant_configs(study: Study, name: str, data: Path, threads: int, steps: in
     overrides, changes = study.changes(name)
     job = zoo.zoo_jobs()[study.job]
     model_config = config_with_overrides(MODELS[study.model].config_type, {**dict(job.overrides), **overrides})
-    base = zoo.train_config(job, data, threads)
+    base = zoo.train_config(job, data, threads, plan=study.recipe)
     config = dataclasses.replace(base, **changes, steps=steps, warmup=max(1, steps // 10),
                                  val_every=max(1, steps // 4), ema=min(base.ema, 1 - 10 / steps))
     return model_config, config

@@ -66,14 +66,19 @@ class Recipe:
 
 
 # The EMA starts from the first step's weights with no bias correction, so its decay must leave them a
-# negligible share by the end: 0.995^1500 and 0.998^4000 are both below 1e-3.
+# negligible share by the end: 0.995^1500, 0.998^4000 and 0.9995^24000 are all below 1e-3.
 RECIPES: dict[str, Recipe] = {
     "nkf": Recipe(steps=1500, batch_shapes=4, lr=1e-3, warmup=150, ema=0.995, val_every=250),
     "conv_onet": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
     "conv_onet_pm": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
-    "onet": Recipe(steps=4000, batch_shapes=32, lr=5e-4, warmup=200, ema=0.998, val_every=500, n_volume=2048),
+    # OccNet: many small steps at a large step size (benchmarks.factor_study, checkpoints/README.md); the
+    # recipe it replaced, 4000 steps of 32 shapes at 5e-4, was step-limited (ONET_BEFORE_STUDY)
+    "onet": Recipe(steps=24000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048),
     "lig": Recipe(steps=3000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
 }
+
+# OccNet's first zoo recipe, the published one: what its factor study varies
+ONET_BEFORE_STUDY = Recipe(steps=4000, batch_shapes=32, lr=5e-4, warmup=200, ema=0.998, val_every=500, n_volume=2048)
 
 # Fine-tunes start from converged weights: a lower peak step size, a short warm-up and a faster EMA
 # (0.98^400 and 0.993^1000 also leave the starting weights below 1e-3 by the end).
@@ -81,7 +86,7 @@ FINETUNE: dict[str, Recipe] = {
     "nkf": Recipe(steps=400, batch_shapes=4, lr=3e-4, warmup=40, ema=0.98, val_every=100),
     "conv_onet": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
     "conv_onet_pm": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
-    "onet": Recipe(steps=1000, batch_shapes=32, lr=2e-4, warmup=50, ema=0.993, val_every=250, n_volume=2048),
+    "onet": Recipe(steps=4000, batch_shapes=4, lr=5e-4, warmup=200, ema=0.998, val_every=1000, n_volume=2048),
 }
 
 
@@ -126,12 +131,14 @@ def build_data(job: ModelJob, data: Path) -> BuildSummary:
     return build_dataset(target, wall_free_rooms(config) if job.walls == "none" else config).check()
 
 
-def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None = None) -> TrainConfig:
+def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None = None,
+                 plan: Recipe | None = None) -> TrainConfig:
     """The zoo's TrainConfig of ``job``: its inputs, its recipe, a cosine schedule.
 
     init: the weights a fine-tune starts from (default: its parent's zoo entry).
+    plan: another recipe for the job's inputs (default: the zoo's, :func:`recipe`).
     """
-    spec, base, plan = MODELS[job.model], parent(job), recipe(job)
+    spec, base, plan = MODELS[job.model], parent(job), plan or recipe(job)
     if base is not None and init is None:
         init = entry_path(base.key)
     return TrainConfig(
@@ -197,6 +204,23 @@ def in_progress(key: str) -> dict[str, Any] | None:
     last = validated[-1] if validated else None
     return {"step": int(rows[-1]["step"]) if rows else 0, "val_step": None if last is None else int(last["step"]),
             "val_iou": None if last is None else float(last["val_iou"])}
+
+
+def state(job: ModelJob, entry: dict[str, Any] | None) -> str:
+    """One line on where zoo job ``job`` stands: its published ``entry`` (stale when it no longer
+    matches the job's recipe or its parent's weights), and its committed run in progress."""
+    parts = []
+    if entry is not None:
+        converged = (entry.get("convergence") or {}).get("converged")
+        parts.append(("published" if checkpoint(job) is not None else
+                      "stale (an earlier recipe or parent; reproduce does not use it)")
+                     + f": {entry['steps']} steps, {entry['cpu_hours']:.2f} CPU h, validation IoU "
+                     f"{entry['val_iou']:.3f}, {'converged' if converged else 'not converged'}")
+    run = in_progress(job.key)
+    if run is not None and (entry is None or checkpoint(job) is None):
+        parts.append(f"in progress: step {run['step']} of {recipe(job).steps}" + (
+            "" if run["val_iou"] is None else f", validation IoU {run['val_iou']:.3f} at step {run['val_step']}"))
+    return "; ".join(parts) or "not trained"
 
 
 def entry_path(key: str) -> Path:

@@ -70,6 +70,20 @@ def test_publish_records_the_run_and_reproduce_prefers_the_entry(tiny_zoo):
     assert reproduce.shipped_match(job, PRESETS["full"]) is None  # presets that train everything themselves
 
 
+def test_an_entry_of_an_earlier_recipe_is_listed_as_stale_and_not_used(tiny_zoo, monkeypatch):
+    job, root = tiny_zoo
+    monkeypatch.setattr(zoo, "IN_PROGRESS", root / "zoo-runs")
+    assert zoo.state(job, None) == "not trained"
+    zoo.publish(job.key, _train(job, root, zoo.train_config(job, root / "data", threads=1)))
+    assert zoo.state(job, zoo.entries()[job.key]).startswith("published: 3 steps")
+    monkeypatch.setitem(zoo.RECIPES, "nkf", dataclasses.replace(zoo.RECIPES["nkf"], steps=5))
+    assert zoo.checkpoint(job) is None
+    assert zoo.state(job, zoo.entries()[job.key]).startswith("stale (an earlier recipe")
+    (zoo.IN_PROGRESS / job.key).mkdir(parents=True)  # the new recipe's run, committed part-way
+    (zoo.IN_PROGRESS / job.key / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n2,0.4,0.3\n")
+    assert zoo.state(job, zoo.entries()[job.key]).endswith("; in progress: step 2 of 5, validation IoU 0.300 at step 2")
+
+
 def test_a_run_with_another_recipe_is_not_published(tiny_zoo):
     job, root = tiny_zoo
     config = dataclasses.replace(zoo.train_config(job, root / "data", threads=1), lr=5e-4)
@@ -126,7 +140,8 @@ def test_each_study_variant_changes_one_factor_of_the_zoo_recipe(model):
     assert study.model == model and study.job in zoo.zoo_jobs()
     base_model, base_train = factor_study.variant_configs(study, "baseline", "data", 2, 400)
     assert base_train.steps == 400 and base_train.warmup == 40 and base_train.schedule == "cosine"
-    assert base_train.lr == zoo.RECIPES[model].lr and base_train.batch_shapes == zoo.RECIPES[model].batch_shapes
+    studied = study.recipe or zoo.RECIPES[model]
+    assert base_train.lr == studied.lr and base_train.batch_shapes == studied.batch_shapes
     base = {**_fields(base_model, "model."), **_fields(base_train)}
     for name in study.variants:
         model_config, config = factor_study.variant_configs(study, name, "data", 2, 400)
