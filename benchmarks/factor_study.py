@@ -3,9 +3,9 @@
     python -m benchmarks.factor_study [--model nkf|onet] --hours 0.5 [--only grid48,width32] [--data data]
 
 Each variant changes one thing of the zoo's recipe for the model's all-category job
-(benchmarks.zoo; for OccNet, the recipe the zoo had before this study).  For NKF: the grid (32^3 -> 48^3), the feature width (16 -> 32), the U-Net
-depth (3 -> 4 levels), the supervision points per shape (4000 -> 8000) or the shapes per step
-(4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
+(benchmarks.zoo; for OccNet, the recipe the zoo had before this study).  For NKF: the grid
+(32^3 -> 48^3), the feature width (16 -> 32), the U-Net depth (3 -> 4 levels), the supervision
+points per shape (4000 -> 8000) or the shapes per step (4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
 (5e-4 -> 1e-3 or 2e-3), the supervision points per shape (2048 -> 1024) or the shapes per step
 (32 -> 8 or 4); then, as combinations, 4 shapes a step at the larger step sizes.  Every run
 gets the same CPU hours: the script times a few steps of each variant first, then sets its step

@@ -81,7 +81,7 @@ RECIPES: dict[str, Recipe] = {
 ONET_BEFORE_STUDY = Recipe(steps=4000, batch_shapes=32, lr=5e-4, warmup=200, ema=0.998, val_every=500, n_volume=2048)
 
 # Fine-tunes start from converged weights: a lower peak step size, a short warm-up and a faster EMA
-# (0.98^400 and 0.993^1000 also leave the starting weights below 1e-3 by the end).
+# (0.98^400, 0.993^1000 and 0.998^4000 also leave the starting weights below 1e-3 by the end).
 FINETUNE: dict[str, Recipe] = {
     "nkf": Recipe(steps=400, batch_shapes=4, lr=3e-4, warmup=40, ema=0.98, val_every=100),
     "conv_onet": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
@@ -209,15 +209,15 @@ def in_progress(key: str) -> dict[str, Any] | None:
 def state(job: ModelJob, entry: dict[str, Any] | None) -> str:
     """One line on where zoo job ``job`` stands: its published ``entry`` (stale when it no longer
     matches the job's recipe or its parent's weights), and its committed run in progress."""
-    parts = []
+    parts, current = [], entry is not None and checkpoint(job) is not None
     if entry is not None:
         converged = (entry.get("convergence") or {}).get("converged")
-        parts.append(("published" if checkpoint(job) is not None else
+        parts.append(("published" if current else
                       "stale (an earlier recipe or parent; reproduce does not use it)")
                      + f": {entry['steps']} steps, {entry['cpu_hours']:.2f} CPU h, validation IoU "
                      f"{entry['val_iou']:.3f}, {'converged' if converged else 'not converged'}")
     run = in_progress(job.key)
-    if run is not None and (entry is None or checkpoint(job) is None):
+    if run is not None and not current:
         parts.append(f"in progress: step {run['step']} of {recipe(job).steps}" + (
             "" if run["val_iou"] is None else f", validation IoU {run['val_iou']:.3f} at step {run['val_step']}"))
     return "; ".join(parts) or "not trained"
