@@ -5,9 +5,9 @@
 Each variant changes one thing of the zoo's recipe for the model's all-category job
 (benchmarks.zoo; for OccNet, the recipe the zoo had before this study).  For NKF: the grid
 (32^3 -> 48^3), the feature width (16 -> 32), the U-Net depth (3 -> 4 levels), the supervision
-points per shape (4000 -> 8000) or the shapes per step (4 -> 8).  For OccNet, whose zoo run was still rising at its end: the peak step size
-(5e-4 -> 1e-3 or 2e-3), the supervision points per shape (2048 -> 1024) or the shapes per step
-(32 -> 8 or 4); then, as combinations, 4 shapes a step at the larger step sizes.  Every run
+points per shape (4000 -> 8000) or the shapes per step (4 -> 8).  For OccNet, whose zoo run was
+still rising at its end: the peak step size (5e-4 -> 1e-3 or 2e-3), the supervision points per
+shape (2048 -> 1024) or the shapes per step (32 -> 8 or 4); then, as combinations, 4 shapes a step at the larger step sizes.  Every run
 gets the same CPU hours: the script times a few steps of each variant first, then sets its step
 count to fill the budget, so a costlier variant takes fewer steps; the schedule (warm-up 10 %,
 cosine, EMA) scales with it.
@@ -175,7 +175,9 @@ def same_cost_as(study: Study, name: str) -> str:
     costly part of a combination whose other parts are cost-free, else itself."""
     if name in study.combinations:
         costly = {same_cost_as(study, part) for part in study.combinations[name]} - {"baseline"}
-        return costly.pop() if len(costly) == 1 else name if costly else "baseline"
+        if len(costly) > 1:
+            return name
+        return costly.pop() if costly else "baseline"
     overrides, changes = study.variants[name]
     return "baseline" if not overrides and set(changes) <= COST_FREE else name
 
