@@ -17,9 +17,9 @@ hours, convergence) go to the model's study file (``checkpoints/factor_study.jso
 machine or another, trains only the variants without a result, resuming those whose run folder
 (``runs/study/<model>/<variant>``) is there.  Several processes may share one study file, each
 with its own ``--only`` variants (e.g. one per core with ``--threads 1``): each writes only its
-variants, under a lock.  A process keeps its variants' training shapes in memory (about 7 GB for
-the zoo's 1300), and one that runs several variants in turn may hold two sets: on 24 GiB, run one
-variant per process and two processes at a time.  Prints a markdown table of validation IoU
+variants, under a lock.  A process keeps its variants' training shapes in memory (about 3.5 GB for
+the zoo's 1300, float16 as stored), and one that runs several variants in turn may hold two sets:
+on 24 GiB, run one variant per process and two processes at a time.  Prints a markdown table of validation IoU
 (52 shapes) per variant against the baseline.
 """
 

@@ -48,7 +48,8 @@ class SampleConfig:
 
 @dataclass(frozen=True)
 class ShapeData:
-    """A shape read back from disk; arrays as float32, occupancies unpacked to bool."""
+    """A shape read back from disk; point arrays as float32 (unless read as float16), occupancies
+    unpacked to bool."""
 
     path: Path
     mesh: trimesh.Trimesh
@@ -100,22 +101,30 @@ def is_complete(directory: Path) -> bool:
     return all((directory / name).is_file() for name in SHAPE_FILES)
 
 
-def load_shape(directory: Path) -> ShapeData:
-    """Read a shape directory written by :func:`write_shape_files`."""
+POINT_ARRAYS = ("surface_points", "surface_normals", "uniform_points", "near_points")
+
+
+def load_shape(directory: Path, dtype: type = np.float32) -> ShapeData:
+    """Read a shape directory written by :func:`write_shape_files`.
+
+    dtype: of the point arrays; ``np.float16`` keeps them as stored (half the memory of float32,
+    and every value the same: float32 holds each float16 exactly).
+    """
     directory = Path(directory)
     mesh = trimesh.load(directory / "mesh.ply", force="mesh", process=False)
     with np.load(directory / "pointcloud.npz") as pc, np.load(directory / "points.npz") as pts, \
             np.load(directory / "points_near.npz") as near:
-        uniform_points = pts["points"].astype(np.float32)
-        near_points = near["points"].astype(np.float32)
+        uniform_points = pts["points"].astype(dtype)
+        near_points = near["points"].astype(dtype)
         return ShapeData(
             path=directory,
             mesh=mesh,
-            surface_points=pc["points"].astype(np.float32),
-            surface_normals=pc["normals"].astype(np.float32),
+            surface_points=pc["points"].astype(dtype),
+            surface_normals=pc["normals"].astype(dtype),
             uniform_points=uniform_points,
             uniform_occupancy=occupancy.unpack(pts["occupancies"], len(uniform_points)),
             near_points=near_points,
             near_occupancy=occupancy.unpack(near["occupancies"], len(near_points)),
             meta=json.loads((directory / "meta.json").read_text()),
         )
+

@@ -47,7 +47,7 @@ from data_gen import occupancy
 from data_gen.files import atomic_path, dumps_json, remove_stale_temporaries, write_text_atomic
 from data_gen.dataset import listed_shapes
 from data_gen.inputs import InputSpec, make_input, shape_input
-from data_gen.shapefiles import ShapeData, load_shape
+from data_gen.shapefiles import POINT_ARRAYS, ShapeData, load_shape
 from nkf import parallel
 from nkf.device import resolve_device
 
@@ -153,7 +153,9 @@ def shape_names(dataset: Path, split: str, categories: tuple[str, ...]) -> list[
 
 
 class ShapeCache:
-    """Loads shapes on first use and keeps them (a quick dataset fits in memory)."""
+    """Loads shapes on first use and keeps them as the files store them: float16 points, half the
+    memory of float32 (about 2.7 MB a shape), so that a process holds twice the training shapes.
+    Its users widen what they take (:func:`draw_batch`, :func:`validation_iou`)."""
 
     def __init__(self, dataset: Path) -> None:
         self.dataset = Path(dataset)
@@ -161,8 +163,14 @@ class ShapeCache:
 
     def __getitem__(self, name: str) -> ShapeData:
         if name not in self._shapes:
-            self._shapes[name] = load_shape(self.dataset / name)
+            self._shapes[name] = load_shape(self.dataset / name, dtype=np.float16)
         return self._shapes[name]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of point and occupancy arrays held."""
+        return sum(getattr(s, a).nbytes for s in self._shapes.values()
+                   for a in (*POINT_ARRAYS, "uniform_occupancy", "near_occupancy"))
 
 
 @dataclass(frozen=True)
@@ -218,7 +226,7 @@ def validation_iou(model: nn.Module, cache: ShapeCache, names: list[str], config
         cloud = shape_input(shape.surface_points, shape.surface_normals, name, spec)
         field = make_field(torch.as_tensor(cloud.points, dtype=torch.float32, device=device),
                            torch.as_tensor(cloud.normals, dtype=torch.float32, device=device))
-        queries = torch.as_tensor(shape.uniform_points[:n_queries], device=device)
+        queries = torch.as_tensor(shape.uniform_points[:n_queries], dtype=torch.float32, device=device)
         inside = (field(queries) < 0).cpu().numpy()
         ious.append(occupancy.iou(inside, shape.uniform_occupancy[:n_queries]))
     model.train()

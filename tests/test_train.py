@@ -7,7 +7,8 @@ from baselines.occnet import OccNet
 from data_gen.shapefiles import load_shape
 from nkf.backbone import BackboneConfig
 from nkf.model import NeuralKernelField, NKFConfig
-from nkf.train import TrainConfig, convergence, draw_batch, loss_of, step_size, train, train_seconds
+from nkf.train import (ShapeCache, TrainConfig, convergence, draw_batch, loss_of, step_size, train, train_seconds,
+                       validation_iou)
 
 SMALL = BackboneConfig(grid=16, point_channels=16, unet_channels=(16, 32), features=8, groups=4)
 
@@ -71,6 +72,31 @@ def test_uniform_fraction_sets_the_share_of_box_samples(tiny_train_dataset):
     distance, _ = cKDTree(shape.surface_points).query(batch.volume.numpy())
     assert batch.volume.shape == (1000, 3)
     assert (distance[:800] > 0.1).mean() > 0.2 and (distance[800:] > 0.1).mean() == 0.0
+
+
+def test_the_cache_holds_half_the_bytes_and_training_sees_the_same_numbers(tiny_train_dataset):
+    name = "chair/train_00000"
+    wide = load_shape(tiny_train_dataset / name)
+    cache = ShapeCache(tiny_train_dataset)
+    for partial in (False, True):
+        config = TrainConfig(**{**_config(tiny_train_dataset, 1).__dict__, "noise": 0.005, "partial": partial})
+        a = draw_batch(wide, config, np.random.default_rng(3), torch.device("cpu"))
+        b = draw_batch(cache[name], config, np.random.default_rng(3), torch.device("cpu"))
+        for field in ("points", "normals", "volume", "occupancy", "surface"):
+            assert getattr(b, field).dtype == torch.float32
+            assert torch.equal(getattr(a, field), getattr(b, field)), field
+    points = sum(getattr(wide, k).nbytes for k in ("surface_points", "surface_normals", "uniform_points", "near_points"))
+    assert cache.nbytes < 0.6 * (points + wide.uniform_occupancy.nbytes + wide.near_occupancy.nbytes)
+    torch.manual_seed(0)
+    model = OccNet()
+    config = _config(tiny_train_dataset, 1)
+
+    class Wide:
+        def __getitem__(self, key):
+            return load_shape(tiny_train_dataset / key)
+
+    cpu = torch.device("cpu")
+    assert validation_iou(model, cache, [name], config, cpu) == validation_iou(model, Wide(), [name], config, cpu)
 
 
 def test_batched_step_averages_the_shapes_gradients(tmp_path, tiny_train_dataset):
