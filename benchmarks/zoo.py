@@ -48,13 +48,14 @@ from nkf.train import TIMING, TrainConfig, cpu_seconds, read_history
 ZOO = CHECKPOINTS / "zoo"
 # runs cut short by the end of a working session, committed so that another machine continues them
 IN_PROGRESS = CHECKPOINTS / "zoo-runs"
-DATASET = "zoo"  # the datagen preset the zoo trains on (data_gen.dataset.PRESETS)
+DATASET = "zoo"  # the datagen preset (data_gen.dataset.PRESETS) of a recipe that names no other
 ENTRY = "entry.json"
 
 
 @dataclass(frozen=True)
 class Recipe:
-    """How the zoo trains one model: budget, shapes per step, peak step size, warm-up, EMA decay, validation cadence."""
+    """How the zoo trains one model: budget, shapes per step, peak step size, warm-up, EMA decay, validation
+    cadence, volume points per shape and the datagen preset of its training shapes."""
 
     steps: int
     batch_shapes: int
@@ -63,6 +64,7 @@ class Recipe:
     ema: float
     val_every: int
     n_volume: int = 4000
+    dataset: str = DATASET
 
 
 # The EMA starts from the first step's weights with no bias correction, so its decay must leave them a
@@ -118,8 +120,9 @@ def recipe(job: ModelJob) -> Recipe:
 
 
 def dataset_of(job: ModelJob, data: Path) -> Path:
-    """The zoo dataset a job trains on (wall-free scene models: the rooms rebuilt without walls)."""
-    return Path(data) / (f"{DATASET}-rooms-nowalls" if job.walls == "none" else DATASET)
+    """The zoo dataset a job trains on: its recipe's preset (wall-free scene models: the rooms rebuilt without walls)."""
+    preset = recipe(job).dataset
+    return Path(data) / (f"{preset}-rooms-nowalls" if job.walls == "none" else preset)
 
 
 def build_data(job: ModelJob, data: Path) -> BuildSummary:
@@ -127,7 +130,7 @@ def build_data(job: ModelJob, data: Path) -> BuildSummary:
 
     Raises RuntimeError if a shape failed to build.
     """
-    target, config = dataset_of(job, data), DATA_PRESETS[DATASET]
+    target, config = dataset_of(job, data), DATA_PRESETS[recipe(job).dataset]
     return build_dataset(target, wall_free_rooms(config) if job.walls == "none" else config).check()
 
 
@@ -174,7 +177,8 @@ def matches(path: Path, job: ModelJob, recipe_only: bool = False) -> bool:
             and stored["l1_weight"] == wanted["l1_weight"])
     if same and recipe_only:
         keys = ("steps", "batch_shapes", "lr", "schedule", "warmup", "ema", "n_volume", "seed")
-        same = all(stored.get(k) == wanted[k] for k in keys)
+        # the dataset by its folder's name (the recipe's preset), wherever --data put it
+        same = all(stored.get(k) == wanted[k] for k in keys) and Path(stored["dataset"]).name == Path(wanted["dataset"]).name
     return same
 
 

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -82,6 +83,31 @@ def test_an_entry_of_an_earlier_recipe_is_listed_as_stale_and_not_used(tiny_zoo,
     (zoo.IN_PROGRESS / job.key).mkdir(parents=True)  # the new recipe's run, committed part-way
     (zoo.IN_PROGRESS / job.key / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n2,0.4,0.3\n")
     assert zoo.state(job, zoo.entries()[job.key]).endswith("; in progress: step 2 of 5, validation IoU 0.300 at step 2")
+
+
+def test_a_recipe_naming_another_dataset_trains_there_and_stales_entries_of_the_zoo_one(tiny_zoo, monkeypatch):
+    job, root = tiny_zoo
+    zoo.publish(job.key, _train(job, root, zoo.train_config(job, root / "data", threads=1)))
+    assert zoo.checkpoint(job) is not None
+    (root / "data" / "zoo-200").symlink_to(root / "data" / zoo.DATASET)  # the same shapes, under the other preset's name
+    monkeypatch.setitem(zoo.RECIPES, "nkf", dataclasses.replace(zoo.RECIPES["nkf"], dataset="zoo-200"))
+    assert zoo.dataset_of(job, root / "data") == root / "data" / "zoo-200"
+    assert zoo.train_config(job, root / "data").dataset == str(root / "data" / "zoo-200")
+    assert zoo.checkpoint(job) is None  # trained on the zoo preset's shapes, not the recipe's
+    with pytest.raises(ValueError, match="holds a run with other settings"):  # nor does its run folder resume
+        _train(job, root, zoo.train_config(job, root / "data", threads=1))
+    shutil.rmtree(root / "runs" / job.key)
+    run = _train(job, root, zoo.train_config(job, root / "data", threads=1))
+    zoo.publish(job.key, run)
+    assert zoo.checkpoint(job) == zoo.ZOO / job.key / "model.pt"
+    built = []
+    monkeypatch.setattr(zoo, "build_dataset", lambda target, config: built.append((target, config)) or BuildSummary(target))
+    zoo.build_data(job, Path("d"))
+    assert built == [(Path("d/zoo-200"), DATA_PRESETS["zoo-200"])]
+    zoo_200, zoo_100 = DATA_PRESETS["zoo-200"], DATA_PRESETS["zoo"]
+    # the larger set holds the zoo's shapes: same identity, the same validation and test counts
+    assert zoo_200.identity() == zoo_100.identity() and zoo_200.objects.train == 2 * zoo_100.objects.train
+    assert (zoo_200.objects.val, zoo_200.objects.test) == (zoo_100.objects.val, zoo_100.objects.test)
 
 
 def test_a_run_with_another_recipe_is_not_published(tiny_zoo):
