@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from benchmarks.provenance import provenance
-from data_gen.shapefiles import POINT_ARRAYS, load_shape
+from data_gen.shapefiles import load_shape
 from nkf.train import ShapeCache, TrainConfig, draw_batch, shape_names
 
 
@@ -49,8 +49,7 @@ def main() -> None:
     start = _rss_mb()
     wide = {name: load_shape(args.dataset / name) for name in names}
     wide_rss = _rss_mb() - start
-    wide_bytes = sum(getattr(s, a).nbytes for s in wide.values()
-                     for a in (*POINT_ARRAYS, "uniform_occupancy", "near_occupancy"))
+    wide_bytes = sum(shape.nbytes for shape in wide.values())
 
     def draw_ms(get) -> float:
         rng = np.random.default_rng(0)

@@ -94,19 +94,20 @@ def make_input(points: np.ndarray, normals: np.ndarray, spec: InputSpec,
         if mesh is None:
             raise ValueError("a scanned input needs the shape's mesh")
         points, normals = scan(mesh, spec.scan, rng)
-    points = np.asarray(points, dtype=np.float64)
-    normals = np.asarray(normals, dtype=np.float64)
+    points, normals = np.asarray(points), np.asarray(normals)
     if len(points) == 0:
         raise ValueError("shape has no surface samples")
-    pool = np.flatnonzero(partial_mask(points, rng, spec.partial_fraction)) if spec.partial else np.arange(len(points))
+    pool = (np.flatnonzero(partial_mask(points.astype(np.float64), rng, spec.partial_fraction)) if spec.partial
+            else np.arange(len(points)))
     replace = spec.n_points > len(pool)
     chosen = pool[rng.choice(len(pool), size=spec.n_points, replace=replace)]
-    out_points = points[chosen]
+    # only the chosen samples are widened to float64 (the pool may be float16, as stored)
+    out_points = points[chosen].astype(np.float64)
     if spec.noise > 0:
         out_points = out_points + rng.normal(scale=spec.noise, size=out_points.shape)
     if spec.unoriented:
         return PointCloud(out_points, estimate_normals(out_points))
-    out_normals = normals[chosen]
+    out_normals = normals[chosen].astype(np.float64)
     out_normals = out_normals / np.linalg.norm(out_normals, axis=1, keepdims=True)
     return PointCloud(out_points, out_normals)
 

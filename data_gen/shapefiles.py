@@ -46,6 +46,9 @@ class SampleConfig:
     near_sigmas: tuple[float, ...] = (0.01, 0.03)
 
 
+POINT_ARRAYS = ("surface_points", "surface_normals", "uniform_points", "near_points")  # of a ShapeData
+
+
 @dataclass(frozen=True)
 class ShapeData:
     """A shape read back from disk; point arrays as float32 (unless read as float16), occupancies
@@ -60,6 +63,11 @@ class ShapeData:
     near_points: np.ndarray
     near_occupancy: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of its point and occupancy arrays (the mesh not counted)."""
+        return sum(getattr(self, name).nbytes for name in (*POINT_ARRAYS, "uniform_occupancy", "near_occupancy"))
 
 
 def _half(x: np.ndarray) -> np.ndarray:
@@ -101,9 +109,6 @@ def is_complete(directory: Path) -> bool:
     return all((directory / name).is_file() for name in SHAPE_FILES)
 
 
-POINT_ARRAYS = ("surface_points", "surface_normals", "uniform_points", "near_points")
-
-
 def load_shape(directory: Path, dtype: type = np.float32) -> ShapeData:
     """Read a shape directory written by :func:`write_shape_files`.
 
@@ -127,4 +132,3 @@ def load_shape(directory: Path, dtype: type = np.float32) -> ShapeData:
             near_occupancy=occupancy.unpack(near["occupancies"], len(near_points)),
             meta=json.loads((directory / "meta.json").read_text()),
         )
-

@@ -47,7 +47,7 @@ from data_gen import occupancy
 from data_gen.files import atomic_path, dumps_json, remove_stale_temporaries, write_text_atomic
 from data_gen.dataset import listed_shapes
 from data_gen.inputs import InputSpec, make_input, shape_input
-from data_gen.shapefiles import POINT_ARRAYS, ShapeData, load_shape
+from data_gen.shapefiles import ShapeData, load_shape
 from nkf import parallel
 from nkf.device import resolve_device
 
@@ -154,7 +154,7 @@ def shape_names(dataset: Path, split: str, categories: tuple[str, ...]) -> list[
 
 class ShapeCache:
     """Loads shapes on first use and keeps them as the files store them: float16 points, half the
-    memory of float32 (about 2.7 MB a shape), so that a process holds twice the training shapes.
+    memory of float32 (about 2.6 MB a shape), so that a process holds twice the training shapes.
     Its users widen what they take (:func:`draw_batch`, :func:`validation_iou`)."""
 
     def __init__(self, dataset: Path) -> None:
@@ -168,9 +168,8 @@ class ShapeCache:
 
     @property
     def nbytes(self) -> int:
-        """Bytes of point and occupancy arrays held."""
-        return sum(getattr(s, a).nbytes for s in self._shapes.values()
-                   for a in (*POINT_ARRAYS, "uniform_occupancy", "near_occupancy"))
+        """Bytes of the point and occupancy arrays held."""
+        return sum(shape.nbytes for shape in self._shapes.values())
 
 
 @dataclass(frozen=True)

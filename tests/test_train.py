@@ -85,8 +85,7 @@ def test_the_cache_holds_half_the_bytes_and_training_sees_the_same_numbers(tiny_
         for field in ("points", "normals", "volume", "occupancy", "surface"):
             assert getattr(b, field).dtype == torch.float32
             assert torch.equal(getattr(a, field), getattr(b, field)), field
-    points = sum(getattr(wide, k).nbytes for k in ("surface_points", "surface_normals", "uniform_points", "near_points"))
-    assert cache.nbytes < 0.6 * (points + wide.uniform_occupancy.nbytes + wide.near_occupancy.nbytes)
+    assert cache.nbytes < 0.6 * wide.nbytes
     torch.manual_seed(0)
     model = OccNet()
     config = _config(tiny_train_dataset, 1)
