@@ -2,8 +2,8 @@
 
 The zoo's jobs are the models the `quick` experiments need (Tables 1-4 and 6, Fig. 9's 1k
 models and NKF's per-density ones, the weighted table).  Each is trained from scratch on the
-``zoo`` dataset (the quick splits with 100 training shapes per category) with its model's
-:class:`Recipe`: several shapes per step, a linear warm-up, a cosine decay and EMA weights,
+``zoo`` dataset (the quick splits with 100 training shapes per category; OccNet's on ``zoo-200``,
+twice those) with its model's :class:`Recipe`: several shapes per step, a linear warm-up, a cosine decay and EMA weights,
 validated on 52 shapes.  A job that differs from its model's all-category noise-free job only
 in the inputs it sees (noise, partial clouds, density) or in learned point weights fine-tunes
 that job's zoo weights with the shorter :data:`FINETUNE` recipe (its parent, :func:`parent`);
@@ -74,8 +74,11 @@ RECIPES: dict[str, Recipe] = {
     "conv_onet": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
     "conv_onet_pm": Recipe(steps=4000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.998, val_every=500),
     # OccNet: many small steps at a large step size (benchmarks.factor_study, checkpoints/README.md); the
-    # recipe it replaced, 4000 steps of 32 shapes at 5e-4, was step-limited (ONET_BEFORE_STUDY)
-    "onet": Recipe(steps=24000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048),
+    # recipe it replaced, 4000 steps of 32 shapes at 5e-4, was step-limited (ONET_BEFORE_STUDY). On the
+    # zoo's 100 shapes per category its training loss kept falling while validation flattened, so it
+    # trains on twice the shapes.
+    "onet": Recipe(steps=24000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
+                   dataset="zoo-200"),
     "lig": Recipe(steps=3000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
 }
 
@@ -88,7 +91,8 @@ FINETUNE: dict[str, Recipe] = {
     "nkf": Recipe(steps=400, batch_shapes=4, lr=3e-4, warmup=40, ema=0.98, val_every=100),
     "conv_onet": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
     "conv_onet_pm": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
-    "onet": Recipe(steps=4000, batch_shapes=4, lr=5e-4, warmup=200, ema=0.998, val_every=1000, n_volume=2048),
+    "onet": Recipe(steps=4000, batch_shapes=4, lr=5e-4, warmup=200, ema=0.998, val_every=1000, n_volume=2048,
+                   dataset="zoo-200"),
 }
 
 
@@ -119,9 +123,10 @@ def recipe(job: ModelJob) -> Recipe:
     return plan
 
 
-def dataset_of(job: ModelJob, data: Path) -> Path:
-    """The zoo dataset a job trains on: its recipe's preset (wall-free scene models: the rooms rebuilt without walls)."""
-    preset = recipe(job).dataset
+def dataset_of(job: ModelJob, data: Path, plan: Recipe | None = None) -> Path:
+    """The zoo dataset a job trains on: its recipe's preset, or ``plan``'s (wall-free scene models: the
+    rooms rebuilt without walls)."""
+    preset = (plan or recipe(job)).dataset
     return Path(data) / (f"{preset}-rooms-nowalls" if job.walls == "none" else preset)
 
 
@@ -145,7 +150,7 @@ def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None 
     if base is not None and init is None:
         init = entry_path(base.key)
     return TrainConfig(
-        dataset=str(dataset_of(job, data)), categories=job.categories, n_points=job.n_points, noise=job.noise,
+        dataset=str(dataset_of(job, data, plan)), categories=job.categories, n_points=job.n_points, noise=job.noise,
         partial=job.partial, steps=plan.steps, batch_shapes=plan.batch_shapes, lr=plan.lr,
         schedule="cosine", warmup=plan.warmup, ema=plan.ema, n_volume=plan.n_volume,
         l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight, val_every=plan.val_every,

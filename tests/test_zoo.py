@@ -168,6 +168,7 @@ def test_each_study_variant_changes_one_factor_of_the_zoo_recipe(model):
     assert base_train.steps == 400 and base_train.warmup == 40 and base_train.schedule == "cosine"
     studied = study.recipe or zoo.RECIPES[model]
     assert base_train.lr == studied.lr and base_train.batch_shapes == studied.batch_shapes
+    assert Path(base_train.dataset).name == studied.dataset  # the studied recipe's data, not today's recipe's
     base = {**_fields(base_model, "model."), **_fields(base_train)}
     for name in study.variants:
         model_config, config = factor_study.variant_configs(study, name, "data", 2, 400)
