@@ -7,7 +7,8 @@ Each variant changes one thing of the zoo's recipe for the model's all-category 
 (32^3 -> 48^3), the feature width (16 -> 32), the U-Net depth (3 -> 4 levels), the supervision
 points per shape (4000 -> 8000) or the shapes per step (4 -> 8).  For OccNet, whose zoo run was
 still rising at its end: the peak step size (5e-4 -> 1e-3 or 2e-3), the supervision points per
-shape (2048 -> 1024) or the shapes per step (32 -> 8 or 4); then, as combinations, 4 shapes a step at the larger step sizes.  Every run
+shape (2048 -> 1024) or the shapes per step (32 -> 8 or 4); then, as combinations, 4 shapes a
+step at the larger step sizes.  Every run
 gets the same CPU hours: the script times a few steps of each variant first, then sets its step
 count to fill the budget, so a costlier variant takes fewer steps; the schedule (warm-up 10 %,
 cosine, EMA) scales with it.
@@ -19,8 +20,8 @@ machine or another, trains only the variants without a result, resuming those wh
 with its own ``--only`` variants (e.g. one per core with ``--threads 1``): each writes only its
 variants, under a lock.  A process keeps its variants' training shapes in memory (about 3.5 GB for
 the zoo's 1300, float16 as stored), and one that runs several variants in turn may hold two sets:
-on 24 GiB, run one variant per process and two processes at a time.  Prints a markdown table of validation IoU
-(52 shapes) per variant against the baseline.
+on 24 GiB, run one variant per process and two processes at a time.  Prints a markdown table of
+validation IoU (52 shapes) per variant against the baseline.
 """
 
 from __future__ import annotations
