@@ -4,7 +4,8 @@ The zoo's jobs are the models the `quick` experiments need (Tables 1-4 and 6, Fi
 models and NKF's per-density ones, the weighted table).  Each is trained from scratch on the
 ``zoo`` dataset (the quick splits with 100 training shapes per category; OccNet's on ``zoo-200``,
 twice those) with its model's :class:`Recipe`: several shapes per step, a linear warm-up, a
-cosine decay and EMA weights, validated on 52 shapes.  A job that differs from its model's all-category noise-free job only
+cosine decay and EMA weights, validated on 52 shapes.
+A job that differs from its model's all-category noise-free job only
 in the inputs it sees (noise, partial clouds, density) or in learned point weights fine-tunes
 that job's zoo weights with the shorter :data:`FINETUNE` recipe (its parent, :func:`parent`);
 jobs on other categories or on scenes train from scratch, so that no weights they start from
