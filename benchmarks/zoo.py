@@ -2,8 +2,8 @@
 
 The zoo's jobs are the models the `quick` experiments need (Tables 1-4 and 6, Fig. 9's 1k
 models and NKF's per-density ones, the weighted table).  Each is trained from scratch on the
-``zoo`` dataset (the quick splits with 100 training shapes per category; OccNet's on ``zoo-200``,
-twice those) with its model's :class:`Recipe`: several shapes per step, a linear warm-up, a
+``zoo`` dataset (the quick splits with 100 training shapes per category; OccNet's all-category
+jobs on ``zoo-200``, twice those) with its model's :class:`Recipe`: several shapes per step, a linear warm-up, a
 cosine decay and EMA weights, validated on 52 shapes.
 A job that differs from its model's all-category noise-free job only
 in the inputs it sees (noise, partial clouds, density) or in learned point weights fine-tunes
@@ -56,7 +56,8 @@ ENTRY = "entry.json"
 @dataclass(frozen=True)
 class Recipe:
     """How the zoo trains one model: budget, shapes per step, peak step size, warm-up, EMA decay, validation
-    cadence, volume points per shape and the datagen preset of its training shapes."""
+    cadence, volume points per shape and the datagen preset of its training shapes (``subset_dataset``: that
+    of its jobs on some of the object categories, when it differs)."""
 
     steps: int
     batch_shapes: int
@@ -66,6 +67,7 @@ class Recipe:
     val_every: int
     n_volume: int = 4000
     dataset: str = DATASET
+    subset_dataset: str | None = None
 
 
 # The EMA starts from the first step's weights with no bias correction, so its decay must leave them a
@@ -77,9 +79,10 @@ RECIPES: dict[str, Recipe] = {
     # OccNet: many small steps at a large step size (benchmarks.factor_study, checkpoints/README.md); the
     # recipe it replaced, 4000 steps of 32 shapes at 5e-4, was step-limited (ONET_BEFORE_STUDY). On the
     # zoo's 100 shapes per category its training loss kept falling while validation flattened, so it
-    # trains on twice the shapes.
+    # trains on twice the shapes; but on 6 categories twice the shapes scored lower (validation IoU 0.662
+    # against 0.679), so its 6-category job keeps the zoo's.
     "onet": Recipe(steps=24000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
-                   dataset="zoo-200"),
+                   dataset="zoo-200", subset_dataset=DATASET),
     "lig": Recipe(steps=3000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
 }
 
@@ -116,8 +119,13 @@ PARTIAL_FINETUNE_STEPS = 1500
 
 
 def recipe(job: ModelJob) -> Recipe:
+    """The zoo's recipe of ``job``: its model's, or its model's fine-tune when it has a parent."""
     if parent(job) is None:
-        return RECIPES[job.model]
+        plan = RECIPES[job.model]
+        on_some_objects = bool(job.categories) and job.categories != ("room",)
+        if on_some_objects and plan.subset_dataset is not None:
+            plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
+        return plan
     plan = FINETUNE[job.model]
     if job.partial:
         plan = dataclasses.replace(plan, steps=PARTIAL_FINETUNE_STEPS, val_every=250)

@@ -110,6 +110,22 @@ def test_a_recipe_naming_another_dataset_trains_there_and_stales_entries_of_the_
     assert (zoo_200.objects.val, zoo_200.objects.test) == (zoo_100.objects.val, zoo_100.objects.test)
 
 
+def test_a_recipes_subset_dataset_is_where_its_jobs_on_some_object_categories_train(monkeypatch):
+    jobs_ = zoo.zoo_jobs()
+    six, every = "airplane+lamp+display+rifle+chair+cabinet,noise=0,n=1000", "all,noise=0,n=1000"
+    monkeypatch.setitem(zoo.RECIPES, "nkf", dataclasses.replace(zoo.RECIPES["nkf"], dataset="zoo-200",
+                                                                 subset_dataset="zoo"))
+    where = {key: zoo.dataset_of(jobs_[key], Path("d")) for key in
+             (f"nkf,{six}", f"nkf,{every}", CHAIRS, "nkf,room,noise=0,n=2000,walls=none", "nkf,all,noise=0.0025,n=1000")}
+    assert where == {f"nkf,{six}": Path("d/zoo"), f"nkf,{every}": Path("d/zoo-200"), CHAIRS: Path("d/zoo"),
+                     "nkf,room,noise=0,n=2000,walls=none": Path("d/zoo-200-rooms-nowalls"),  # scenes are not a subset
+                     "nkf,all,noise=0.0025,n=1000": Path("d/zoo")}  # a fine-tune keeps the fine-tune recipe's
+    # OccNet: all categories on the larger set, the 6-category job on the zoo's, whose committed entry it matches
+    assert zoo.dataset_of(jobs_[f"onet,{every}"], Path("d")) == Path("d/zoo-200")
+    assert zoo.dataset_of(jobs_[f"onet,{six}"], Path("d")) == Path("d/zoo")
+    assert zoo.checkpoint(jobs_[f"onet,{six}"]) == zoo.entry_path(f"onet,{six}")
+
+
 def test_a_run_with_another_recipe_is_not_published(tiny_zoo):
     job, root = tiny_zoo
     config = dataclasses.replace(zoo.train_config(job, root / "data", threads=1), lr=5e-4)
