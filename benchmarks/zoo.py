@@ -3,8 +3,8 @@
 The zoo's jobs are the models the `quick` experiments need (Tables 1-4 and 6, Fig. 9's 1k
 models and NKF's per-density ones, the weighted table).  Each is trained from scratch on the
 ``zoo`` dataset (the quick splits with 100 training shapes per category; OccNet's all-category
-jobs on ``zoo-200``, twice those) with its model's :class:`Recipe`: several shapes per step, a linear warm-up, a
-cosine decay and EMA weights, validated on 52 shapes.
+jobs on ``zoo-200``, twice those) with its model's :class:`Recipe`: several shapes per step, a
+linear warm-up, a cosine decay and EMA weights, validated on 52 shapes.
 A job that differs from its model's all-category noise-free job only
 in the inputs it sees (noise, partial clouds, density) or in learned point weights fine-tunes
 that job's zoo weights with the shorter :data:`FINETUNE` recipe (its parent, :func:`parent`);
@@ -41,7 +41,7 @@ import torch
 from benchmarks.experiments import ABLATION, PRESETS, ModelJob, experiments, finetune_base, jobs
 from benchmarks.methods import CHECKPOINTS, MODELS
 from data_gen.dataset import PRESETS as DATA_PRESETS
-from data_gen.dataset import BuildSummary, build_dataset, wall_free_rooms
+from data_gen.dataset import ROOM_CATEGORY, BuildSummary, build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, write_text_atomic
 from nkf.learned import config_from_dict, config_with_overrides
 from nkf.train import TIMING, TrainConfig, cpu_seconds, read_history
@@ -122,7 +122,7 @@ def recipe(job: ModelJob) -> Recipe:
     """The zoo's recipe of ``job``: its model's, or its model's fine-tune when it has a parent."""
     if parent(job) is None:
         plan = RECIPES[job.model]
-        on_some_objects = bool(job.categories) and job.categories != ("room",)
+        on_some_objects = bool(job.categories) and job.categories != (ROOM_CATEGORY,)
         if on_some_objects and plan.subset_dataset is not None:
             plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
         return plan
