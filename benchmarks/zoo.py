@@ -50,6 +50,7 @@ ZOO = CHECKPOINTS / "zoo"
 # runs cut short by the end of a working session, committed so that another machine continues them
 IN_PROGRESS = CHECKPOINTS / "zoo-runs"
 DATASET = "zoo"  # the datagen preset (data_gen.dataset.PRESETS) of a recipe that names no other
+DATASET_200 = "zoo-200"  # the same categories with twice the training shapes (OccNet trains there)
 ENTRY = "entry.json"
 
 
@@ -82,7 +83,7 @@ RECIPES: dict[str, Recipe] = {
     # trains on twice the shapes; but on 6 categories twice the shapes scored lower (validation IoU 0.662
     # against 0.679), so its 6-category job keeps the zoo's.
     "onet": Recipe(steps=24000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
-                   dataset="zoo-200", subset_dataset=DATASET),
+                   dataset=DATASET_200, subset_dataset=DATASET),
     "lig": Recipe(steps=3000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
 }
 
@@ -96,7 +97,7 @@ FINETUNE: dict[str, Recipe] = {
     "conv_onet": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
     "conv_onet_pm": Recipe(steps=1000, batch_shapes=8, lr=3e-4, warmup=50, ema=0.993, val_every=250),
     "onet": Recipe(steps=4000, batch_shapes=4, lr=5e-4, warmup=200, ema=0.998, val_every=1000, n_volume=2048,
-                   dataset="zoo-200"),
+                   dataset=DATASET_200),
 }
 
 
