@@ -47,7 +47,7 @@ from nkf.learned import config_from_dict, config_with_overrides
 from nkf.train import TIMING, TrainConfig, cpu_seconds, read_history
 
 ZOO = CHECKPOINTS / "zoo"
-# runs cut short by the end of a working session, committed so that another machine continues them
+# runs stopped before their last step, committed so that another machine continues them
 IN_PROGRESS = CHECKPOINTS / "zoo-runs"
 DATASET = "zoo"  # the datagen preset (data_gen.dataset.PRESETS) of a recipe that names no other
 DATASET_200 = "zoo-200"  # the same categories with twice the training shapes (OccNet trains there)
