@@ -58,7 +58,8 @@ ENTRY = "entry.json"
 class Recipe:
     """How the zoo trains one model: budget, shapes per step, peak step size, warm-up, EMA decay, validation
     cadence, volume points per shape and the datagen preset of its training shapes (``subset_dataset``: that
-    of its jobs on some of the object categories, when it differs)."""
+    of its jobs on some of the object categories, when it differs).  val_shapes: validation shapes per
+    category (4: 52 over the 13 object categories; scene jobs take ROOM_VAL_SHAPES)."""
 
     steps: int
     batch_shapes: int
@@ -68,6 +69,7 @@ class Recipe:
     val_every: int
     n_volume: int = 4000
     dataset: str = DATASET
+    val_shapes: int = 4
     subset_dataset: str | None = None
 
 
@@ -114,6 +116,9 @@ def parent(job: ModelJob) -> ModelJob | None:
     return finetune_base(job)
 
 
+# a scene model validates on 50 rooms, as an object model on 52 shapes (the zoo dataset builds 50)
+ROOM_VAL_SHAPES = 50
+
 # Completion is the harder change of inputs: NKF's 400-step fine-tune on partial clouds was still
 # gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494), so partial jobs fine-tune longer.
 PARTIAL_FINETUNE_STEPS = 1500
@@ -126,6 +131,8 @@ def recipe(job: ModelJob) -> Recipe:
         on_some_objects = bool(job.categories) and job.categories != (ROOM_CATEGORY,)
         if on_some_objects and plan.subset_dataset is not None:
             plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
+        if job.categories == (ROOM_CATEGORY,):
+            plan = dataclasses.replace(plan, val_shapes=ROOM_VAL_SHAPES)
         return plan
     plan = FINETUNE[job.model]
     if job.partial:
@@ -164,7 +171,7 @@ def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None 
         partial=job.partial, steps=plan.steps, batch_shapes=plan.batch_shapes, lr=plan.lr,
         schedule="cosine", warmup=plan.warmup, ema=plan.ema, n_volume=plan.n_volume,
         l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight, val_every=plan.val_every,
-        val_shapes=4, threads=threads, init="" if base is None else str(init))
+        val_shapes=plan.val_shapes, threads=threads, init="" if base is None else str(init))
 
 
 def model_config(job: ModelJob) -> Any:

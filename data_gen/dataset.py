@@ -91,8 +91,9 @@ PRESETS: dict[str, DatasetConfig] = {
     "smoke": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(2, 1, 2), rooms=SplitCounts(2, 1, 2)),
     "quick": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(48, 4, 10), rooms=SplitCounts(48, 4, 10)),
     "full": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(2000, 250, 500), rooms=SplitCounts(3750, 250, 1000)),
-    # the model zoo's training set: quick's validation and test shapes (the same ones), 100 training shapes per category
-    "zoo": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(100, 4, 10), rooms=SplitCounts(48, 4, 10)),
+    # the model zoo's training set: quick's validation and test shapes (the same ones), 100 training shapes per
+    # category, and 50 validation rooms (quick's 4 first) so that a scene model's curve rests on 50 shapes
+    "zoo": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(100, 4, 10), rooms=SplitCounts(48, 50, 10)),
     # twice the zoo's training objects, for models whose curves say data (its first 100 per category, its
     # validation and test shapes are the zoo's: a shape's bytes depend on its index, not on the counts)
     "zoo-200": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(200, 4, 10)),

@@ -11,7 +11,7 @@ import torch
 from benchmarks import reproduce, zoo
 from benchmarks.experiments import ABLATION, PRESETS, experiments, jobs
 from benchmarks.methods import MODELS
-from data_gen.dataset import PRESETS as DATA_PRESETS, BuildSummary
+from data_gen.dataset import PRESETS as DATA_PRESETS, ROOM_CATEGORY, SHAPENET_CATEGORIES, BuildSummary
 from nkf.backbone import BackboneConfig
 from nkf.train import train
 
@@ -27,13 +27,19 @@ def test_the_zoo_holds_every_table_model_but_the_ablation_and_the_baselines_per_
     assert not any(j.tag == ABLATION for j in keys.values())
     sparse = {j.model for j in keys.values() if j.n_points == 250}
     assert sparse == {"nkf"} and {j.model for j in quick if j.n_points == 250} > sparse
-    for key, job in keys.items():  # every recipe gives a valid cosine run validated on 52 shapes
+    # every recipe gives a valid cosine run; all-category and scene jobs validate on 50 shapes or more
+    for key, job in keys.items():
         config = zoo.train_config(job, "data")
         base = zoo.parent(job)  # fine-tunes start from a zoo job on the same categories, never another's
         assert base is None or (base.key in keys and base.categories == job.categories and not zoo.parent(base))
         assert (config.init != "") == (base is not None)
         assert base is None or config.steps == (zoo.PARTIAL_FINETUNE_STEPS if job.partial else zoo.FINETUNE[job.model].steps)
-        assert config.schedule == "cosine" and config.ema > 0 and config.val_shapes == 4 and config.batch_shapes > 1
+        assert config.schedule == "cosine" and config.ema > 0 and config.batch_shapes > 1
+        built = DATA_PRESETS[zoo.recipe(job).dataset]
+        rooms = job.categories == (ROOM_CATEGORY,)
+        assert config.val_shapes <= (built.rooms.val if rooms else built.objects.val)  # the dataset holds them
+        if rooms or not job.categories:  # subset jobs validate on their own categories' shapes only
+            assert config.val_shapes * (1 if rooms else len(SHAPENET_CATEGORIES)) >= 50
         assert config.l1_weight == MODELS[job.model].l1_weight
 
 
