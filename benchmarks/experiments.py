@@ -101,7 +101,7 @@ PRESETS: dict[str, Preset] = {
         densities=(250, 1000, 3000), density_models=("nkf", "conv_onet", "onet"), fig9_per_category=1,
         shipped=True, finetune_steps={"nkf": 2, "conv_onet": 2, "conv_onet_pm": 2, "onet": 2}),
     "quick": Preset(
-        name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=3, rooms=5,
+        name="quick", dataset="quick", categories=SHAPENET_CATEGORIES, per_category=3, rooms=10,
         resolution=128, metric_samples=100_000, scene_points=10_000, scene_train_points=2000,
         steps={"nkf": 500, "conv_onet": 800, "conv_onet_pm": 800, "onet": 1500, "lig": 800},
         batch_shapes={"nkf": 1, "conv_onet": 1, "conv_onet_pm": 1, "onet": 16, "lig": 4},

@@ -289,7 +289,7 @@ def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
     (objects, full), (rooms, bare), _ = built
     assert objects == Path("d/zoo") and full == DATA_PRESETS["zoo"]
     assert rooms == Path("d/zoo-rooms-nowalls") and bare.walls == "none" and bare.categories == ()
-    assert (bare.rooms.train, bare.rooms.val, bare.rooms.test, bare.objects.train) == (48, 4, 0, 0)
+    assert (bare.rooms.train, bare.rooms.val, bare.rooms.test, bare.objects.train) == (48, zoo.ROOM_VAL_SHAPES, 0, 0)
     assert bare.identity() != full.identity()  # its rooms are other shapes, so it is another dataset
 
 
