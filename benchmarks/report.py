@@ -135,7 +135,9 @@ def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: P
         items: list[tuple[str, trimesh.Trimesh | None]] = [
             ("ground truth", _load_mesh(str(Path(row.dataset) / row.category / row.shape_id / "mesh.ply")))]
         for lab in labels:
-            match = [r for r in cases.get(lab, []) if r.category == row.category and r.shape_id == row.shape_id]
+            if lab not in cases:  # not run: its table cells say so, and an empty view would read as a failure
+                continue
+            match = [r for r in cases[lab] if r.category == row.category and r.shape_id == row.shape_id]
             mesh = _load_mesh(match[0].mesh_path) if match and match[0].mesh_path else None
             iou = f" · IoU {match[0].metrics['iou']:.3f}" if match else ""
             items.append((f"{name(lab)}{iou}", mesh))

@@ -1,12 +1,13 @@
 """Report statistics and HTML from synthetic rows (no reconstruction needed)."""
 
 import html
+import re
 
 import numpy as np
 import pytest
 
 from benchmarks.metrics import EMPTY
-from benchmarks.report import build_report
+from benchmarks.report import Page, build_report, viewers
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, ranks, stat
 
@@ -227,3 +228,13 @@ def test_inputs_section_reads_each_change_against_true_normals_on_the_same_shape
     nkf = table[table.index("<th>NKF (ours)</th>"):]
     nkf = nkf[:nkf.index("</tr>")]
     assert "<td>0.950</td><td>+0.050</td>" in nkf and "<td>–</td><td>–</td>" in nkf  # no unoriented row
+
+
+def test_example_views_leave_out_a_method_not_run_and_show_a_failed_one_as_no_surface():
+    by_label = {"ns": [_row("t", "ns", "chair", "s0", 0.9)],
+                "nkf": [_row("t", "nkf", "chair", "s0", 0.0, status="failed")], "conv_onet": []}
+    page = Page(sections=[], missing=[])
+    out = str(viewers(by_label, ["conv_onet", "ns", "nkf"], page))
+    captions = re.findall(r'aria-label="([^"]*)"', out)
+    assert captions == ["ground truth", "Neural Splines · IoU 0.900", "NKF (ours) · IoU 0.000"]  # not run: left out
+    assert out.count('"empty":true') == 3  # a failed row keeps its view (no mesh file here: all three empty)
