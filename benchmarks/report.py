@@ -398,20 +398,35 @@ def _source(job: str, entry: dict[str, Any]) -> str:
 
 
 def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) -> Markup:
-    """Validation IoU against CPU hours, one line per model (dashed: not converged)."""
+    """Validation IoU against CPU hours: one panel per model, one line per job (dashed: not converged).
+
+    Each panel is as tall as its legend needs, so that no job key is cut off however many jobs a model has."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 3.8))
-    for label, (points, converged) in sorted(histories.items()):
-        xs, ys = zip(*points)
-        ax.plot(xs, ys, "o-" if converged else "o--", ms=3, label=label + ("" if converged else " (not converged)"))
-    ax.set_xlabel("CPU hours (threads x ranks x optimiser-step wall time)")
-    ax.set_ylabel("validation IoU")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    by_model: dict[str, list[str]] = {}
+    for job in sorted(histories):
+        by_model.setdefault(job.split(",")[0], []).append(job)
+    heights = [max(2.0, 0.6 + 0.15 * len(jobs)) for jobs in by_model.values()]
+    fig, axes = plt.subplots(len(by_model), 1, figsize=(9, sum(heights)), squeeze=False,
+                             gridspec_kw={"height_ratios": heights})
+    for ax, (model, jobs) in zip(axes[:, 0], by_model.items()):
+        if len(jobs) > 10:  # past the default cycle's 10 colours two jobs would share one
+            ax.set_prop_cycle(color=plt.get_cmap("tab20").colors[:len(jobs)])
+        for job in jobs:
+            points, converged = histories[job]
+            xs, ys = zip(*points)
+            settings = job.split(",", 1)[1] if "," in job else job
+            ax.plot(xs, ys, "o-" if converged else "o--", ms=3,
+                    label=settings + ("" if converged else " (not converged)"))
+        ax.set_title(name(model), fontsize=9, loc="left")
+        ax.set_ylabel("validation IoU", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    axes[-1, 0].set_xlabel("CPU hours (threads x ranks x optimiser-step wall time)", fontsize=8)
     return _svg(fig)
 
 

@@ -238,3 +238,19 @@ def test_example_views_leave_out_a_method_not_run_and_show_a_failed_one_as_no_su
     captions = re.findall(r'aria-label="([^"]*)"', out)
     assert captions == ["ground truth", "Neural Splines · IoU 0.900", "NKF (ours) · IoU 0.000"]  # not run: left out
     assert out.count('"empty":true') == 3  # a failed row keeps its view (no mesh file here: all three empty)
+
+
+def test_validation_curves_get_one_panel_per_model_tall_enough_for_every_job():
+    from benchmarks.report import _curves_svg
+
+    def height(svg):
+        return float(re.search(r'<svg[^>]* height="([0-9.]+)pt"', svg).group(1))
+
+    curve = ([(0.0, 0.5), (1.0, 0.9)], True)
+    many = {f"nkf,all,noise=0,n={n}": curve for n in range(100, 1400, 100)}  # 13 jobs of one model
+    svg = str(_curves_svg({**many, "conv_onet,all,noise=0,n=1000": ([(0.0, 0.4), (2.0, 0.8)], False)}))
+    assert "<!-- NKF (ours) -->" in svg and "<!-- Conv-OccNet -->" in svg  # a titled panel per model
+    assert all(f"<!-- {job.split(',', 1)[1]} -->" in svg for job in many)  # every job in its panel's legend
+    assert "<!-- all,noise=0,n=1000 (not converged) -->" in svg
+    one = str(_curves_svg({"nkf,all,noise=0,n=1000": curve}))
+    assert height(svg) > 2 * height(one)  # the panels grow with their legends instead of cutting them off
