@@ -128,11 +128,11 @@ def recipe(job: ModelJob) -> Recipe:
     """The zoo's recipe of ``job``: its model's, or its model's fine-tune when it has a parent."""
     if parent(job) is None:
         plan = RECIPES[job.model]
-        on_some_objects = bool(job.categories) and job.categories != (ROOM_CATEGORY,)
-        if on_some_objects and plan.subset_dataset is not None:
-            plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
-        if job.categories == (ROOM_CATEGORY,):
+        scene = job.categories == (ROOM_CATEGORY,)
+        if scene:
             plan = dataclasses.replace(plan, val_shapes=ROOM_VAL_SHAPES)
+        elif job.categories and plan.subset_dataset is not None:  # on some of the object categories
+            plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
         return plan
     plan = FINETUNE[job.model]
     if job.partial:
