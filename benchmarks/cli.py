@@ -514,7 +514,7 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.zoo_action == "list":
         published = zoo.entries()
         for key, job in known.items():
-            recipe, base = zoo.recipe(job), zoo.parent(job)
+            recipe, base = zoo.training_recipe(job), zoo.parent(job)
             start = "" if base is None else f" from {base.key}"
             print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes{start}  {zoo.state(job, published.get(key))}")
         return 0
@@ -531,7 +531,7 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         base = zoo.parent(job)
         if base is not None and zoo.checkpoint(base) is None:
             parser.error(f"{args.key!r} fine-tunes {base.key!r}, which is not in the zoo yet: train and publish it first")
-        config = zoo.train_config(job, args.data, args.threads)
+        config = zoo.train_config(job, args.data, args.threads, plan=zoo.training_recipe(job))
         # under torchrun, rank 0 builds what is missing and takes over a committed run while the others wait
         ranks, _ = parallel.join(resolve_device(config.device))
         if ranks.main:

@@ -103,6 +103,16 @@ FINETUNE: dict[str, Recipe] = {
 }
 
 
+# Retrains under a changed recipe, by job key, while they run (over as many sessions as they need):
+# `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
+# the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
+# entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
+RETRAINS: dict[str, Recipe] = {
+    # the 1500-step completion fine-tune was still gaining in its last quarter (+0.018): twice the steps
+    "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=3000, val_every=250),
+}
+
+
 def zoo_jobs() -> dict[str, ModelJob]:
     """Every job of the zoo by key: what the quick experiments train, less the ablation and the baselines'
     per-density models (NKF's are in: Fig. 9's claim compares them with NKF-1k, so both must converge)."""
@@ -138,6 +148,11 @@ def recipe(job: ModelJob) -> Recipe:
     if job.partial:
         plan = dataclasses.replace(plan, steps=PARTIAL_FINETUNE_STEPS, val_every=250)
     return plan
+
+
+def training_recipe(job: ModelJob) -> Recipe:
+    """The recipe ``zoo train`` follows for ``job``: its retrain's (:data:`RETRAINS`), else :func:`recipe`."""
+    return RETRAINS.get(job.key) or recipe(job)
 
 
 def dataset_of(job: ModelJob, data: Path, plan: Recipe | None = None) -> Path:
@@ -182,14 +197,15 @@ def command(key: str) -> str:
     return f"nkf-bench zoo train '{key}'"
 
 
-def matches(path: Path, job: ModelJob, recipe_only: bool = False) -> bool:
+def matches(path: Path, job: ModelJob, recipe_only: bool = False, plan: Recipe | None = None) -> bool:
     """Whether the checkpoint at ``path`` was trained as ``job`` asks (model, config, inputs, L1 weight).
 
-    recipe_only: also require the zoo recipe's training settings (for zoo entries).
+    recipe_only: also require the zoo recipe's training settings (for zoo entries): ``plan``'s when given,
+    else the job's current recipe (:func:`recipe`).
     """
     meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
     stored = meta["train_config"]
-    wanted = dataclasses.asdict(train_config(job, Path("data")))
+    wanted = dataclasses.asdict(train_config(job, Path("data"), plan=plan))
     spec = MODELS[job.model]
     same = (meta["model"] == job.model
             # fields added after the checkpoint was written take their defaults, as when it is loaded
@@ -243,9 +259,11 @@ def state(job: ModelJob, entry: dict[str, Any] | None) -> str:
                      + f": {entry['steps']} steps, {entry['cpu_hours']:.2f} CPU h, validation IoU "
                      f"{entry['val_iou']:.3f}, {'converged' if converged else 'not converged'}")
     run = in_progress(job.key)
-    if run is not None and not current:
-        parts.append(f"in progress: step {run['step']} of {recipe(job).steps}" + (
+    if run is not None:  # beside a current entry, a run in progress is its retrain
+        parts.append(f"{'retrain ' if current else ''}in progress: step {run['step']} of {training_recipe(job).steps}" + (
             "" if run["val_iou"] is None else f", validation IoU {run['val_iou']:.3f} at step {run['val_step']}"))
+    if job.key in RETRAINS and run is None:
+        parts.append(f"retrain to {training_recipe(job).steps} steps not started")
     return "; ".join(parts) or "not trained"
 
 
@@ -256,10 +274,12 @@ def entry_path(key: str) -> Path:
 def checkpoint(job: ModelJob) -> Path | None:
     """The zoo's checkpoint of ``job``, if the zoo has one trained as the job and recipe ask.
 
-    A fine-tune counts only while it started from its parent's current zoo weights.
+    A fine-tune counts only while it started from its parent's current zoo weights. The entry of a job in
+    :data:`RETRAINS` counts under either recipe: the one it was published under, or its retrain's.
     """
     path = entry_path(job.key)
-    if not path.is_file() or not matches(path, job, recipe_only=True):
+    plans = [recipe(job)] + ([RETRAINS[job.key]] if job.key in RETRAINS else [])
+    if not path.is_file() or not any(matches(path, job, recipe_only=True, plan=p) for p in plans):
         return None
     base = parent(job)
     if base is None:
@@ -279,7 +299,7 @@ def publish(key: str, run: Path) -> dict[str, Any]:
     model = Path(run) / "model.pt"
     if not model.is_file():
         raise FileNotFoundError(f"{run}: no model.pt (the run has not finished)")
-    if not matches(model, job, recipe_only=True):
+    if not matches(model, job, recipe_only=True, plan=training_recipe(job)):
         raise ValueError(f"{model}: not trained as zoo job {key!r} with its recipe")
     meta = torch.load(model, weights_only=True, map_location="cpu")["meta"]
     base = parent(job)

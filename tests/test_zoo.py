@@ -91,6 +91,38 @@ def test_an_entry_of_an_earlier_recipe_is_listed_as_stale_and_not_used(tiny_zoo,
     assert zoo.state(job, zoo.entries()[job.key]).endswith("; in progress: step 2 of 5, validation IoU 0.300 at step 2")
 
 
+def test_a_retrain_under_a_new_recipe_leaves_the_published_entry_in_use_until_it_is_published(tiny_zoo, monkeypatch):
+    job, root = tiny_zoo
+    monkeypatch.setattr(zoo, "IN_PROGRESS", root / "zoo-runs")
+    zoo.publish(job.key, _train(job, root, zoo.train_config(job, root / "data", threads=1)))
+    old_sha = zoo.entries()[job.key]["sha256"]
+    longer = dataclasses.replace(zoo.RECIPES["nkf"], steps=5)
+    monkeypatch.setitem(zoo.RETRAINS, job.key, longer)
+    assert zoo.training_recipe(job) is longer and zoo.recipe(job) is zoo.RECIPES["nkf"]
+    assert zoo.checkpoint(job) == zoo.entry_path(job.key)  # the 3-step entry still serves
+    assert zoo.state(job, zoo.entries()[job.key]).endswith("; retrain to 5 steps not started")
+    (zoo.IN_PROGRESS / job.key).mkdir(parents=True)
+    (zoo.IN_PROGRESS / job.key / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n2,0.4,0.3\n")
+    assert zoo.state(job, zoo.entries()[job.key]).startswith("published: 3 steps")
+    assert zoo.state(job, zoo.entries()[job.key]).endswith("; retrain in progress: step 2 of 5, validation IoU 0.300 at step 2")
+    shutil.rmtree(root / "runs" / job.key)
+    run = _train(job, root, zoo.train_config(job, root / "data", threads=1, plan=longer))
+    monkeypatch.delitem(zoo.RETRAINS, job.key)
+    with pytest.raises(ValueError, match="not trained as zoo job"):  # without the retrain, its run is another recipe's
+        zoo.publish(job.key, run)
+    monkeypatch.setitem(zoo.RETRAINS, job.key, longer)
+    entry = zoo.publish(job.key, run)
+    assert entry["steps"] == 5 and entry["sha256"] != old_sha and zoo.checkpoint(job) == zoo.entry_path(job.key)
+
+
+def test_every_retrain_is_of_a_zoo_job_and_is_folded_into_the_recipes_once_published():
+    for key, plan in zoo.RETRAINS.items():
+        job = zoo.zoo_jobs()[key]
+        assert plan != zoo.recipe(job)
+        path = zoo.entry_path(key)  # a published retrain must become the job's recipe (and leave RETRAINS)
+        assert not path.is_file() or not zoo.matches(path, job, recipe_only=True, plan=plan), key
+
+
 def test_a_recipe_naming_another_dataset_trains_there_and_stales_entries_of_the_zoo_one(tiny_zoo, monkeypatch):
     job, root = tiny_zoo
     zoo.publish(job.key, _train(job, root, zoo.train_config(job, root / "data", threads=1)))
