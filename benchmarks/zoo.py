@@ -108,8 +108,10 @@ FINETUNE: dict[str, Recipe] = {
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
 RETRAINS: dict[str, Recipe] = {
-    # the 1500-step completion fine-tune was still gaining in its last quarter (+0.018): twice the steps
+    # both 1500-step completion fine-tunes were still gaining in their last quarter (NKF +0.018, Conv-OccNet
+    # +0.013): twice the steps; once both are published, PARTIAL_FINETUNE_STEPS becomes 3000
     "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=3000, val_every=250),
+    "conv_onet,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["conv_onet"], steps=3000, val_every=250),
 }
 
 
