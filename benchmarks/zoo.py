@@ -237,17 +237,18 @@ def take_over(key: str, run: Path) -> bool:
 def in_progress(key: str) -> dict[str, Any] | None:
     """How far the committed run in progress of ``key`` (IN_PROGRESS/key) got, from its history.csv.
 
-    Returns {"step": its last step, "val_step", "val_iou": its last validation (None before the first)},
-    or None when no run of ``key`` is committed.
+    Returns {"step": its last step, "val_step", "val_iou": its last validation, "best_step", "best_iou": its
+    best (all None before the first validation)}, or None when no run of ``key`` is committed.
     """
     history = IN_PROGRESS / key / "history.csv"
     if not history.is_file():
         return None
     rows = read_history(history)
-    validated = [r for r in rows if r.get("val_iou")]
-    last = validated[-1] if validated else None
-    return {"step": int(rows[-1]["step"]) if rows else 0, "val_step": None if last is None else int(last["step"]),
-            "val_iou": None if last is None else float(last["val_iou"])}
+    validated = [(int(r["step"]), float(r["val_iou"])) for r in rows if r.get("val_iou")]
+    last = validated[-1] if validated else (None, None)
+    best = max(validated, key=lambda v: v[1]) if validated else (None, None)  # the first of equal bests
+    return {"step": int(rows[-1]["step"]) if rows else 0, "val_step": last[0], "val_iou": last[1],
+            "best_step": best[0], "best_iou": best[1]}
 
 
 def state(job: ModelJob, entry: dict[str, Any] | None) -> str:
@@ -261,11 +262,15 @@ def state(job: ModelJob, entry: dict[str, Any] | None) -> str:
                      + f": {entry['steps']} steps, {entry['cpu_hours']:.2f} CPU h, validation IoU "
                      f"{entry['val_iou']:.3f}, {'converged' if converged else 'not converged'}")
     run = in_progress(job.key)
-    if run is not None:  # beside a current entry, a run in progress is its retrain
-        parts.append(f"{'retrain ' if current else ''}in progress: step {run['step']} of {training_recipe(job).steps}" + (
+    steps = training_recipe(job).steps
+    if run is not None and run["step"] >= steps:  # its model.pt is one `zoo train` away (on the best weights)
+        parts.append(f"{'retrain ' if current else 'run '}finished, not published: {steps} steps" + (
+            "" if run["best_iou"] is None else f", best validation IoU {run['best_iou']:.3f} at step {run['best_step']}"))
+    elif run is not None:  # beside a current entry, a run in progress is its retrain
+        parts.append(f"{'retrain ' if current else ''}in progress: step {run['step']} of {steps}" + (
             "" if run["val_iou"] is None else f", validation IoU {run['val_iou']:.3f} at step {run['val_step']}"))
     if job.key in RETRAINS and run is None:
-        parts.append(f"retrain to {training_recipe(job).steps} steps not started")
+        parts.append(f"retrain to {steps} steps not started")
     return "; ".join(parts) or "not trained"
 
 

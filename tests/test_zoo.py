@@ -105,6 +105,9 @@ def test_a_retrain_under_a_new_recipe_leaves_the_published_entry_in_use_until_it
     (zoo.IN_PROGRESS / job.key / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n2,0.4,0.3\n")
     assert zoo.state(job, zoo.entries()[job.key]).startswith("published: 3 steps")
     assert zoo.state(job, zoo.entries()[job.key]).endswith("; retrain in progress: step 2 of 5, validation IoU 0.300 at step 2")
+    (zoo.IN_PROGRESS / job.key / "history.csv").write_text("step,loss,val_iou\n2,0.4,0.35\n5,0.3,0.3\n")
+    assert zoo.state(job, zoo.entries()[job.key]).endswith(
+        "; retrain finished, not published: 5 steps, best validation IoU 0.350 at step 2")
     shutil.rmtree(root / "runs" / job.key)
     run = _train(job, root, zoo.train_config(job, root / "data", threads=1, plan=longer))
     monkeypatch.delitem(zoo.RETRAINS, job.key)
@@ -300,9 +303,12 @@ def test_zoo_list_reads_a_committed_runs_last_step_and_last_validation(tmp_path,
     assert zoo.in_progress(CHAIRS) is None
     (zoo.IN_PROGRESS / CHAIRS).mkdir(parents=True)
     (zoo.IN_PROGRESS / CHAIRS / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n2,0.4,0.25\n3,0.3,\n")
-    assert zoo.in_progress(CHAIRS) == {"step": 3, "val_step": 2, "val_iou": 0.25}
+    assert zoo.in_progress(CHAIRS) == {"step": 3, "val_step": 2, "val_iou": 0.25, "best_step": 2, "best_iou": 0.25}
+    (zoo.IN_PROGRESS / CHAIRS / "history.csv").write_text("step,loss,val_iou\n1,0.5,0.4\n2,0.4,0.5\n3,0.3,0.45\n")
+    assert zoo.in_progress(CHAIRS) == {"step": 3, "val_step": 3, "val_iou": 0.45, "best_step": 2, "best_iou": 0.5}
     (zoo.IN_PROGRESS / CHAIRS / "history.csv").write_text("step,loss,val_iou\n1,0.5,\n")
-    assert zoo.in_progress(CHAIRS) == {"step": 1, "val_step": None, "val_iou": None}
+    assert zoo.in_progress(CHAIRS) == {"step": 1, "val_step": None, "val_iou": None, "best_step": None,
+                                       "best_iou": None}
 
 
 def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
