@@ -107,12 +107,7 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {
-    # both 1500-step completion fine-tunes were still gaining in their last quarter (NKF +0.018, Conv-OccNet
-    # +0.013): twice the steps; once both are published, PARTIAL_FINETUNE_STEPS becomes 3000
-    "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=3000, val_every=250),
-    "conv_onet,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["conv_onet"], steps=3000, val_every=250),
-}
+RETRAINS: dict[str, Recipe] = {}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
@@ -132,8 +127,9 @@ def parent(job: ModelJob) -> ModelJob | None:
 ROOM_VAL_SHAPES = 50
 
 # Completion is the harder change of inputs: NKF's 400-step fine-tune on partial clouds was still
-# gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494), so partial jobs fine-tune longer.
-PARTIAL_FINETUNE_STEPS = 1500
+# gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494), and at 1500 steps both completion
+# fine-tunes still were (NKF +0.018, Conv-OccNet +0.013), so partial jobs fine-tune for 3000 steps.
+PARTIAL_FINETUNE_STEPS = 3000
 
 
 def recipe(job: ModelJob) -> Recipe:
