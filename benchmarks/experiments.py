@@ -30,6 +30,12 @@ from data_gen.inputs import InputSpec
 from data_gen.scanner import ScanSpec
 
 NOISE_LEVELS = (0.0, 0.0025, 0.005)
+# NKF's ridge lambda (nkf.model.NKFConfig.regularization) by input noise, where it differs from the default
+# 1e-4: chosen on the zoo's 52 validation shapes with the noisy entries' weights, re-solved at each lambda
+# (checkpoints/README.md). At sigma = 0.005, 0.03 gave validation IoU 0.880 against 0.854 at 1e-4 (0.876
+# at 0.01, 0.871 at 0.1); at 0.0025 and noise-free every lambda from 1e-5 to 1e-2 was within 0.003. The
+# paper leaves lambda to the user ("can be used to filter noise"). Neural Splines' default was its best there.
+NKF_REGULARIZATION = {0.005: 0.03}
 SEEN = ("airplane", "lamp", "display", "rifle", "chair", "cabinet")
 UNSEEN = ("bench", "car", "loudspeaker", "sofa", "table", "telephone", "watercraft")
 FEATURE_DIMS = (8, 16, 32, 64)
@@ -159,9 +165,21 @@ class ModelJob:
         return ",".join(parts)
 
 
+# overrides a fine-tune may add to its base's config: learned point weights (a new head that starts at the
+# unweighted fit) and the ridge lambda (a setting of the solve, not of the network)
+FINETUNE_OVERRIDES = ("weighted", "regularization")
+
+
+def nkf_job(noise: float, weighted: bool = False) -> ModelJob:
+    """The all-category 1k NKF job at input noise ``noise``: its lambda (NKF_REGULARIZATION) and point weights."""
+    overrides = ((("regularization", NKF_REGULARIZATION[noise]),) if noise in NKF_REGULARIZATION else ()) + (
+        (("weighted", True),) if weighted else ())
+    return ModelJob("nkf", overrides, noise=noise)
+
+
 def finetune_base(job: ModelJob) -> ModelJob | None:
     """The all-category noise-free 1k job that ``job`` may start from, or None (see Preset.finetune_steps)."""
-    rest = tuple((k, v) for k, v in job.overrides if k != "weighted")
+    rest = tuple((k, v) for k, v in job.overrides if k not in FINETUNE_OVERRIDES)
     base = ModelJob(job.model, rest, l1_weight=job.l1_weight)
     if job.categories or job.walls != "random" or job.tag or job == base:
         return None
@@ -246,6 +264,8 @@ DEVIATIONS = (
     "The noisy, partial-input and weighted models fine-tune their model's all-category noise-free weights "
     "(the paper trains each from scratch); models on other categories or on scenes train from scratch.",
     "Above 5000 input points NS and NKF solve over Nystrom centres (the paper's dense solve stops near 12k points).",
+    "NKF's ridge lambda is 0.03 at noise 0.005 and 1e-4 elsewhere, chosen on validation shapes (the paper leaves "
+    "lambda to the user); its noise-0.005 models fine-tune with it.",
 )
 
 
@@ -311,7 +331,7 @@ def table1(p: Preset) -> Experiment:
     for noise in NOISE_LEVELS:
         entries = [Entry("spsr", "spsr")]
         entries += [_learned(m, m, ModelJob(m, noise=noise)) for m in ("onet", "conv_onet", "conv_onet_pm")]
-        entries += [Entry("ns", "ns"), _learned("nkf", "nkf", ModelJob("nkf", noise=noise))]
+        entries += [Entry("ns", "ns"), _learned("nkf", "nkf", nkf_job(noise))]
         settings.append(Setting(table1_key(noise), InputSpec(1000, noise=noise), p.categories,
                                 tuple(entries), p.per_category, {"noise": noise}))
     clean = settings[0].experiment
@@ -447,8 +467,7 @@ def fig9(p: Preset) -> Experiment:
 def weighted(p: Preset) -> Experiment:
     settings = []
     for noise in NOISE_LEVELS[1:]:
-        entries = (_learned("nkf", "nkf", ModelJob("nkf", noise=noise)),
-                   _learned("nkf_weighted", "nkf", ModelJob("nkf", (("weighted", True),), noise=noise)))
+        entries = (_learned("nkf", "nkf", nkf_job(noise)), _learned("nkf_weighted", "nkf", nkf_job(noise, weighted=True)))
         settings.append(Setting(weighted_key(noise), InputSpec(1000, noise=noise), p.categories, entries,
                                 p.per_category, {"noise": noise}))
     claim = Claim("weights_filter_noise", "Learned point weights (eq. 13) give smoother surfaces under noise than "

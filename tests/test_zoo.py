@@ -341,3 +341,21 @@ def test_factor_study_table_compares_each_finished_variant_with_the_baseline():
     lines = table(study, ["baseline", "grid48", "width32"]).splitlines()
     assert lines[-2].startswith("| baseline | 450 x 4 | 2.00 | 0.50 | 0.9300 |  |")
     assert lines[-1] == "| grid48 | 300 x 4 | 2.00 | 0.50 | 0.9335 | +0.0035 | no |"
+
+
+def test_the_noisiest_nkf_jobs_solve_with_their_lambda_and_fine_tune_the_noise_free_weights():
+    from benchmarks.experiments import NKF_REGULARIZATION, nkf_job
+
+    keys = zoo.zoo_jobs()
+    for noise, lam in NKF_REGULARIZATION.items():
+        for weighted in (False, True):
+            job = nkf_job(noise, weighted)
+            assert job.key in keys and zoo.model_config(job).regularization == lam
+            assert zoo.model_config(job).weighted == weighted
+            assert zoo.parent(job) == keys["nkf,all,noise=0,n=1000"]  # the lambda changes the solve, not the net
+    # Table 1 and the weighted table read the same unweighted model at each noise level
+    table1 = {e.job for s in experiments(PRESETS["quick"], ("table1",))[0].settings for e in s.entries
+              if e.label == "nkf"}
+    weighted = {e.job for s in experiments(PRESETS["quick"], ("weighted",))[0].settings for e in s.entries
+                if e.label == "nkf"}
+    assert weighted < table1 and nkf_job(0.0) == keys["nkf,all,noise=0,n=1000"]
