@@ -260,6 +260,7 @@ def run(config: RunConfig, progress: Callable[[Iterable, int], Iterable] | None 
                 key = row_key(entry.method, cfg_hash, checkpoint, case, config.input, config.extraction,
                               config.metric_samples)
                 if store.has(key, config.experiment, label):
+                    store.show(key, config.experiment, label)  # current again if another run superseded it
                     summary.skipped += 1
                 elif store.has(key):
                     store.show(key, config.experiment, label)

@@ -4,6 +4,10 @@ A computation's key is a hash of everything that determines it; the experiments 
 that show it are a join table beside it, so a result two tables share is computed and stored once,
 and a rerun skips what is stored.  A killed run (one transaction per row, WAL journal) loses at
 most the row in flight and never duplicates one.
+
+A label shows one computation per case: when it is shown with a new one (a republished model, a
+changed config) on a shape and input it already had, the last shown is current and the earlier one
+is kept, not shown, for a run that comes back to it.
 """
 
 from __future__ import annotations
@@ -125,11 +129,13 @@ class ResultStore:
                                 (experiment, method, key)).fetchone() is not None
 
     def show(self, key: str, experiment: str, method: str) -> bool:
-        """Show the stored computation ``key`` in ``experiment`` as ``method``; False if it already was."""
+        """Show the stored computation ``key`` in ``experiment`` as ``method``, as the current one of its case
+        (the last shown); False if it already was shown there."""
         with self._db:
-            cursor = self._db.execute("INSERT OR IGNORE INTO shown (experiment, label, key) VALUES (?, ?, ?)",
-                                      (experiment, method, key))
-        return cursor.rowcount == 1
+            again = self._db.execute("DELETE FROM shown WHERE experiment = ? AND label = ? AND key = ?",
+                                     (experiment, method, key)).rowcount
+            self._db.execute("INSERT INTO shown (experiment, label, key) VALUES (?, ?, ?)", (experiment, method, key))
+        return again == 0
 
     def put(self, row: ResultRow) -> bool:
         """Store ``row``'s computation and where it is shown, in one transaction; False if both were stored."""
@@ -145,9 +151,13 @@ class ResultStore:
                                     (row.experiment, row.method, row.key)).rowcount
         return new > 0
 
-    def rows(self, experiment: str | None = None, method: str | None = None) -> list[ResultRow]:
-        """Stored rows as shown, optionally filtered, in a stable order."""
-        query = "SELECT s.experiment, s.label AS method, r.* FROM shown AS s JOIN results AS r ON r.key = s.key"
+    def rows(self, experiment: str | None = None, method: str | None = None, superseded: bool = False) -> list[ResultRow]:
+        """Stored rows as shown, optionally filtered, in a stable order: per experiment, label and case (dataset,
+        category, shape, input) the current one, the last shown (``superseded``: every row ever shown)."""
+        # rowid orders `shown`: show() re-inserts a computation it makes current
+        query = ("SELECT s.experiment, s.label AS method, r.*, ROW_NUMBER() OVER (PARTITION BY s.experiment, s.label, "
+                 "r.dataset, r.category, r.shape_id, r.input ORDER BY s.rowid DESC) AS newer "
+                 "FROM shown AS s JOIN results AS r ON r.key = s.key")
         clauses, args = [], []
         if experiment is not None:
             clauses.append("s.experiment = ?")
@@ -157,12 +167,13 @@ class ResultStore:
             args.append(method)
         if clauses:
             query += " WHERE " + " AND ".join(clauses)
-        query += " ORDER BY s.experiment, s.label, r.category, r.shape_id, r.key"
+        query = f"SELECT * FROM ({query}){'' if superseded else ' WHERE newer = 1'} ORDER BY experiment, method, category, shape_id, key"
         cursor = self._db.execute(query, args)
         names = [d[0] for d in cursor.description]
         out = []
         for record in cursor.fetchall():
             values = dict(zip(names, record))
+            del values["newer"]
             for name in _JSON_FIELDS:
                 values[name] = json.loads(values[name])
             out.append(ResultRow(**values))

@@ -17,6 +17,7 @@ from data_gen.inputs import InputSpec
 from nkf.extraction import ExtractionConfig
 
 FAST = ExtractionConfig(resolution=32)
+SPSR_DEPTH = METHODS["spsr"].default_config().depth
 
 
 def _entries(methods, aliases=None):
@@ -93,8 +94,8 @@ def test_rerun_skips_and_changes_make_new_rows(tmp_path, tiny_dataset):
     other = run(_config(tmp_path, tiny_dataset, methods={"spsr": {"depth": 7}}))
     noisy = run(_config(tmp_path, tiny_dataset, methods={"spsr": {}}, input=InputSpec(n_points=300, noise=0.005)))
     assert other.done == 4 and noisy.done == 4
-    with ResultStore(config.results) as store:
-        assert len(store.rows()) == 12
+    with ResultStore(config.results) as store:  # the depth-7 rows supersede the first ones as spsr's
+        assert len(store.rows(superseded=True)) == 12 and len(store.rows()) == 8
 
 
 def test_same_computation_under_another_experiment_or_label_is_reused(tmp_path, tiny_dataset):
@@ -214,3 +215,21 @@ def test_a_store_of_the_first_schema_is_migrated_and_a_rerun_finds_its_rows(tmp_
     assert again.skipped == 4 and again.done == 0
     tables = {r[0] for r in sqlite3.connect(old).execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
     assert tables == {"results", "shown"}
+
+
+def test_a_label_shows_its_last_computation_of_each_case_and_a_rerun_brings_an_earlier_one_back(tmp_path, tiny_dataset):
+    first = _config(tmp_path, tiny_dataset, methods={"spsr": {}}, experiment="t")
+    changed = _config(tmp_path, tiny_dataset, methods={"spsr": {"depth": 6}}, experiment="t")  # say, a new model
+    other_input = _config(tmp_path, tiny_dataset, methods={"spsr": {}}, experiment="t", input=InputSpec(n_points=200))
+    assert run(first).done == 4 and run(changed).done == 4 and run(other_input).done == 4
+
+    def shown(**kw):
+        with ResultStore(first.results) as store:
+            return store.rows(experiment="t", **kw)
+
+    current = [r for r in shown() if r.input["n_points"] == 300]
+    assert len(shown()) == 8 and len(shown(superseded=True)) == 12  # the other input's rows are not superseded
+    assert {r.config["depth"] for r in current} == {6} and len({(r.category, r.shape_id) for r in current}) == 4
+    again = run(first)  # nothing to compute, but its rows are current again
+    assert again.skipped == 4 and again.done == 0
+    assert {r.config["depth"] for r in shown() if r.input["n_points"] == 300} == {SPSR_DEPTH}
