@@ -107,7 +107,11 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {}
+RETRAINS: dict[str, Recipe] = {
+    # OccNet gained +0.018 validation IoU in the last quarter of its 24000 steps (0.689 at 18000, 0.707 at 24000):
+    # the same recipe over twice the steps
+    "onet,all,noise=0,n=1000": dataclasses.replace(RECIPES["onet"], steps=48000),
+}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
