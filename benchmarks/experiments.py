@@ -33,8 +33,9 @@ NOISE_LEVELS = (0.0, 0.0025, 0.005)
 # NKF's ridge lambda (nkf.model.NKFConfig.regularization) by input noise, where it differs from the default
 # 1e-4: chosen on the zoo's 52 validation shapes with the noisy entries' weights, re-solved at each lambda
 # (checkpoints/README.md). At sigma = 0.005, 0.03 gave validation IoU 0.880 against 0.854 at 1e-4 (0.876
-# at 0.01, 0.871 at 0.1); at 0.0025 and noise-free every lambda from 1e-5 to 1e-2 was within 0.003. The
-# paper leaves lambda to the user ("can be used to filter noise"). Neural Splines' default was its best there.
+# at 0.01, 0.871 at 0.1); at 0.0025 every lambda from 1e-4 to 1e-2 was within 0.003, noise-free 1e-5 to 1e-3
+# within 0.001. The paper leaves lambda to the user ("can be used to filter noise"). Neural Splines' default
+# was its best there.
 NKF_REGULARIZATION = {0.005: 0.03}
 SEEN = ("airplane", "lamp", "display", "rifle", "chair", "cabinet")
 UNSEEN = ("bench", "car", "loudspeaker", "sofa", "table", "telephone", "watercraft")
