@@ -173,9 +173,10 @@ FINETUNE_OVERRIDES = ("weighted", "regularization")
 
 def nkf_job(noise: float, weighted: bool = False) -> ModelJob:
     """The all-category 1k NKF job at input noise ``noise``: its lambda (NKF_REGULARIZATION) and point weights."""
-    overrides = ((("regularization", NKF_REGULARIZATION[noise]),) if noise in NKF_REGULARIZATION else ()) + (
-        (("weighted", True),) if weighted else ())
-    return ModelJob("nkf", overrides, noise=noise)
+    overrides = [("regularization", NKF_REGULARIZATION[noise])] if noise in NKF_REGULARIZATION else []
+    if weighted:
+        overrides.append(("weighted", True))
+    return ModelJob("nkf", tuple(overrides), noise=noise)
 
 
 def finetune_base(job: ModelJob) -> ModelJob | None:
