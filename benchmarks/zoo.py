@@ -57,9 +57,10 @@ ENTRY = "entry.json"
 @dataclass(frozen=True)
 class Recipe:
     """How the zoo trains one model: budget, shapes per step, peak step size, warm-up, EMA decay, validation
-    cadence, volume points per shape and the datagen preset of its training shapes (``subset_dataset``: that
-    of its jobs on some of the object categories, when it differs).  val_shapes: validation shapes per
-    category (4: 52 over the 13 object categories; scene jobs take ROOM_VAL_SHAPES)."""
+    cadence, volume points per shape and the datagen preset of its training shapes (``subset_dataset`` and
+    ``subset_steps``: the preset and budget of its jobs on some of the object categories, where they differ).
+    val_shapes: validation shapes per category (4: 52 over the 13 object categories; scene jobs take
+    ROOM_VAL_SHAPES)."""
 
     steps: int
     batch_shapes: int
@@ -71,6 +72,7 @@ class Recipe:
     dataset: str = DATASET
     val_shapes: int = 4
     subset_dataset: str | None = None
+    subset_steps: int | None = None
 
 
 # The EMA starts from the first step's weights with no bias correction, so its decay must leave them a
@@ -83,9 +85,11 @@ RECIPES: dict[str, Recipe] = {
     # recipe it replaced, 4000 steps of 32 shapes at 5e-4, was step-limited (ONET_BEFORE_STUDY). On the
     # zoo's 100 shapes per category its training loss kept falling while validation flattened, so it
     # trains on twice the shapes; but on 6 categories twice the shapes scored lower (validation IoU 0.662
-    # against 0.679), so its 6-category job keeps the zoo's.
-    "onet": Recipe(steps=24000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
-                   dataset=DATASET_200, subset_dataset=DATASET),
+    # against 0.679), so its 6-category job keeps the zoo's. Over 24000 steps the all-category job gained
+    # +0.018 in the last quarter (0.689 at 18000, 0.707 at 24000), so it trains for 48000; the 6-category
+    # job's entry is of the 24000-step budget.
+    "onet": Recipe(steps=48000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
+                   dataset=DATASET_200, subset_dataset=DATASET, subset_steps=24000),
     "lig": Recipe(steps=3000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
 }
 
@@ -107,11 +111,7 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {
-    # OccNet gained +0.018 validation IoU in the last quarter of its 24000 steps (0.689 at 18000, 0.707 at 24000):
-    # the same recipe over twice the steps
-    "onet,all,noise=0,n=1000": dataclasses.replace(RECIPES["onet"], steps=48000),
-}
+RETRAINS: dict[str, Recipe] = {}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
@@ -143,8 +143,9 @@ def recipe(job: ModelJob) -> Recipe:
         scene = job.categories == (ROOM_CATEGORY,)
         if scene:
             plan = dataclasses.replace(plan, val_shapes=ROOM_VAL_SHAPES)
-        elif job.categories and plan.subset_dataset is not None:  # on some of the object categories
-            plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
+        elif job.categories and (plan.subset_dataset or plan.subset_steps):  # on some of the object categories
+            plan = dataclasses.replace(plan, dataset=plan.subset_dataset or plan.dataset,
+                                       steps=plan.subset_steps or plan.steps)
         return plan
     plan = FINETUNE[job.model]
     if job.partial:
