@@ -417,10 +417,16 @@ def add_reproduce_parser(commands: argparse._SubParsersAction) -> None:
     rep.set_defaults(handler=run_reproduce)
 
     report = commands.add_parser("report", help="write the HTML leaderboard of a results folder",
-                                 epilog="example:\n  nkf-bench report results/smoke -o results/smoke/report",
+                                 epilog="examples:\n  nkf-bench report results/smoke -o results/smoke/report\n"
+                                        "  nkf-bench report results/quick -o docs/leaderboard --bundle\n"
+                                        "  nkf-bench report docs/leaderboard -o /tmp/leaderboard   # a bundle, anywhere",
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     report.add_argument("results", type=Path, help="results folder (with results.sqlite) or the .sqlite file")
     report.add_argument("-o", "--out", type=Path, required=True, help="output folder for index.html")
+    report.add_argument("--bundle", action="store_true",
+                        help="also write the rows the page shows, the plan and the meshes its figures draw into "
+                             "OUT: a results folder that rebuilds the page with no dataset or mesh files, and that "
+                             "reproduce can continue in a copy of (computing only the rows it lacks)")
     report.set_defaults(handler=run_report)
 
 
@@ -467,7 +473,7 @@ def run_report(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int
     from benchmarks.report import build_report
 
     try:
-        index = build_report(args.results, args.out)
+        index = build_report(args.results, args.out, bundle=args.bundle)
     except (FileNotFoundError, ValueError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2

@@ -29,6 +29,7 @@ import trimesh
 
 from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
+from benchmarks.bundle import read_index, write_bundle
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
 from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, Setting,
                                    experiments, with_extra_methods)
@@ -61,6 +62,8 @@ class Page:
     missing: list[str]
     figures: int = 0
     compute: list[dict[str, Any]] = field(default_factory=list)  # the lines of compute.jsonl
+    copies: dict[str, Path] = field(default_factory=dict)  # a bundle's copies of the meshes rows name (benchmarks.bundle)
+    drawn: dict[str, Path] = field(default_factory=dict)  # every mesh a figure drew: the path named -> the file read
 
 
 def tables():
@@ -116,12 +119,23 @@ def _mean(rows: Sequence[ResultRow], metric: str) -> float:
     return summarise(rows, metric).class_mean
 
 
-def _load_mesh(path: str) -> trimesh.Trimesh | None:
+# faces of a mesh in an example view (decimated to it)
+VIEW_FACES = 4000
+
+
+def _load_mesh(path: str, page: Page) -> trimesh.Trimesh | None:
+    """The mesh at ``path``, else the copy the results bundle keeps of it; None when neither loads."""
+    source = Path(path)
+    if not source.is_file() and path in page.copies:
+        source = page.copies[path]
     try:
-        mesh = trimesh.load(path, force="mesh", process=False)
-        return mesh if len(mesh.faces) else None
+        mesh = trimesh.load(source, force="mesh", process=False)
     except Exception:
         return None
+    if not len(mesh.faces):
+        return None
+    page.drawn[path] = source
+    return mesh
 
 
 def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: Page, count: int = 1) -> Markup:
@@ -133,16 +147,16 @@ def viewers(by_label: dict[str, list[ResultRow]], labels: Sequence[str], page: P
     out = Markup()
     for row in sorted(first, key=lambda r: (r.category, r.shape_id))[:: max(1, len(first) // max(count, 1))][:count]:
         items: list[tuple[str, trimesh.Trimesh | None]] = [
-            ("ground truth", _load_mesh(str(Path(row.dataset) / row.category / row.shape_id / "mesh.ply")))]
+            ("ground truth", _load_mesh(str(Path(row.dataset) / row.category / row.shape_id / "mesh.ply"), page))]
         for lab in labels:
             if lab not in cases:  # not run: its table cells say so, and an empty view would read as a failure
                 continue
             match = [r for r in cases[lab] if r.category == row.category and r.shape_id == row.shape_id]
-            mesh = _load_mesh(match[0].mesh_path) if match and match[0].mesh_path else None
+            mesh = _load_mesh(match[0].mesh_path, page) if match and match[0].mesh_path else None
             iou = f" · IoU {match[0].metrics['iou']:.3f}" if match else ""
             items.append((f"{name(lab)}{iou}", mesh))
         page.figures += 1
-        figure = viewer_figure(items, f"fig{page.figures}", size=165, max_faces=4000, posters=True)
+        figure = viewer_figure(items, f"fig{page.figures}", size=165, max_faces=VIEW_FACES, posters=True)
         out += tables().example(f"{row.category}/{row.shape_id}", figure)
     return out
 
@@ -624,8 +638,11 @@ def read_plan(path: Path) -> dict[str, Any]:
     return plan
 
 
-def build_report(results: Path, out: Path) -> Path:
-    """Write ``out/index.html`` from ``results`` (a folder with results.sqlite, or the .sqlite file)."""
+def build_report(results: Path, out: Path, bundle: bool = False) -> Path:
+    """Write ``out/index.html`` from ``results`` (a folder with results.sqlite, or the .sqlite file).
+
+    bundle: also make ``out`` a results folder that rebuilds this page anywhere (:mod:`benchmarks.bundle`).
+    """
     results = Path(results)
     db = results / "results.sqlite" if results.is_dir() else results
     if not db.is_file():
@@ -636,7 +653,7 @@ def build_report(results: Path, out: Path) -> Path:
         raise ValueError(f"{db}: holds no result rows")
     plan = read_plan(db.parent / "plan.json")
     groups = group(rows)
-    page = Page([], [])
+    page = Page([], [], copies=read_index(db.parent))
     compute_path = db.parent / "compute.jsonl"
     if compute_path.is_file():
         page.compute = _compute_lines(compute_path)
@@ -664,5 +681,7 @@ def build_report(results: Path, out: Path) -> Path:
                  claims=claims, sections=page.sections, footer=_footer(rows, plan, page))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if bundle:
+        write_bundle(rows, page.drawn, db.parent, out, VIEW_FACES)
     write_text_atomic(out / "index.html", doc + "\n", mode=0o644)  # a page to publish: readable whatever the umask
     return out / "index.html"

@@ -1,11 +1,15 @@
 """Report statistics and HTML from synthetic rows (no reconstruction needed)."""
 
+import dataclasses
 import html
 import re
+import shutil
 
 import numpy as np
 import pytest
+import trimesh
 
+from benchmarks.bundle import INDEX, PICTURED, read_index
 from benchmarks.metrics import EMPTY
 from benchmarks.report import Page, build_report, viewers
 from benchmarks.store import ResultRow, ResultStore
@@ -254,3 +258,46 @@ def test_validation_curves_get_one_panel_per_model_tall_enough_for_every_job():
     assert "<!-- all,noise=0,n=1000 (not converged) -->" in svg
     one = str(_curves_svg({"nkf,all,noise=0,n=1000": curve}))
     assert height(svg) > 2 * height(one)  # the panels grow with their legends instead of cutting them off
+
+
+def _views(text):
+    """The mesh data of every example view of a page, in page order."""
+    return re.findall(r'"positions":\s*"([^"]*)"', text)
+
+
+def test_a_bundle_rebuilds_its_page_with_no_dataset_or_mesh_files_and_holds_only_the_current_rows(tmp_path):
+    data, meshes, results, bundle = (tmp_path / name for name in ("data", "meshes", "results", "bundle"))
+    (data / "chair" / "s0").mkdir(parents=True)
+    meshes.mkdir()
+    trimesh.creation.box().export(data / "chair" / "s0" / "mesh.ply")
+    for name, level in (("nkf", 2), ("ns", 1), ("old", 3)):
+        trimesh.creation.icosphere(subdivisions=level).export(meshes / f"{name}.ply")
+
+    def row(method, iou, mesh, key):
+        return dataclasses.replace(_row("custom", method, "chair", "s0", iou, key=key), dataset=str(data),
+                                   mesh_path=str(meshes / mesh))
+
+    with ResultStore(results / "results.sqlite") as store:
+        store.put(row("nkf", 0.5, "old.ply", "k-old"))  # the same case computed again below: superseded
+        store.put(row("nkf", 0.9, "nkf.ply", "k-nkf"))
+        store.put(row("ns", 0.8, "ns.ply", "k-ns"))
+    (results / "plan.json").write_text('{"preset": {"name": "quick"}}')
+    first = build_report(results, bundle, bundle=True).read_text()
+    assert len(_views(first)) == 3 and "" not in _views(first)  # ground truth, NKF, NS
+    with ResultStore(bundle / "results.sqlite") as store:
+        assert sorted(r.key for r in store.rows(superseded=True)) == ["k-nkf", "k-ns"]
+    assert (bundle / "plan.json").read_text() == (results / "plan.json").read_text()
+    copies = read_index(bundle)
+    assert set(copies) == {str(data / "chair" / "s0" / "mesh.ply"), str(meshes / "nkf.ply"), str(meshes / "ns.ply")}
+    shutil.rmtree(data)
+    shutil.rmtree(meshes)
+    again = build_report(bundle, tmp_path / "again").read_text()
+    assert _views(again) == _views(first)  # the same views, drawn from the bundle's copies
+    assert again[again.index("<h2"):again.index("<footer")] == first[first.index("<h2"):first.index("<footer")]
+    # bundled again in place: a copy the page no longer draws goes
+    (bundle / PICTURED / "0123456789abcdef.ply").write_bytes(b"")
+    assert _views(build_report(bundle, bundle, bundle=True).read_text()) == _views(first)
+    assert sorted((bundle / PICTURED).iterdir()) == sorted(read_index(bundle).values())
+    (bundle / INDEX).write_text('{"/some/mesh.ply": "../../elsewhere.ply"}')
+    with pytest.raises(ValueError, match="meshes.json: not a mesh index"):
+        build_report(bundle, tmp_path / "broken")

@@ -1,0 +1,89 @@
+"""A results folder that rebuilds its report anywhere: the rows its page shows and the meshes it draws.
+
+``nkf-bench report RESULTS -o OUT --bundle`` writes, beside ``OUT/index.html``:
+
+- ``results.sqlite``: every row the page shows (the current one of each case; superseded rows stay behind);
+- ``plan.json`` and ``compute.jsonl`` of RESULTS, as they are;
+- ``pictured/``: the meshes the page's figures draw (reconstructions and ground truth), decimated as drawn,
+  and ``meshes.json``, which maps the path a row (or its dataset) names to its copy there.
+
+So OUT is a results folder itself: ``nkf-bench report OUT -o DIR`` rebuilds the same page on a machine that
+has neither the datasets nor the meshes, and ``reproduce`` into a copy of OUT computes only the rows it does
+not hold (``docs/leaderboard`` is such a bundle).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import trimesh
+
+from benchmarks.reconstruct import write_mesh_atomic
+from benchmarks.store import ResultRow, ResultStore
+from benchmarks.viewer import decimate
+from data_gen.files import atomic_path, write_text_atomic
+from data_gen.meshlab import MeshlabError
+from data_gen.native import NativeCrash
+from nkf.interface import one_line
+
+INDEX = "meshes.json"
+PICTURED = "pictured"
+CARRIED = ("plan.json", "compute.jsonl")  # what the report reads beside the store
+
+
+def read_index(folder: Path) -> dict[str, Path]:
+    """The mesh copies of the bundle at ``folder``: the path a row names -> its copy ({} when it holds none).
+
+    ValueError naming the file when ``meshes.json`` is not an index of copies inside ``folder``.
+    """
+    path = Path(folder) / INDEX
+    if not path.is_file():
+        return {}
+    try:
+        names = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({one_line(exc)})") from None
+    if not isinstance(names, dict) or not all(isinstance(k, str) and v == copy_name(k) for k, v in names.items()):
+        raise ValueError(f"{path}: not a mesh index written by `nkf-bench report --bundle`")
+    return {named: Path(folder) / copy for named, copy in names.items()}
+
+
+def copy_name(named: str) -> str:
+    """Where a bundle keeps its copy of the mesh a row names at ``named`` (relative to the bundle)."""
+    return f"{PICTURED}/{hashlib.sha256(named.encode()).hexdigest()[:16]}.ply"
+
+
+def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], source: Path, out: Path, max_faces: int) -> int:
+    """Make ``out`` the bundle of a page built from the results folder ``source``; returns the meshes kept.
+
+    rows: the rows the page shows; drawn: every mesh its figures drew, the path named -> the file read;
+    max_faces: the faces a figure draws at most (copies are decimated to it: what the page shows).
+    ``out`` may be ``source``: every mesh is read before any file of ``out`` is replaced.
+    """
+    source, out = Path(source), Path(out)
+    copies: dict[str, tuple[str, trimesh.Trimesh]] = {}
+    for named, path in sorted(drawn.items()):
+        try:
+            mesh = decimate(trimesh.load(path, force="mesh", process=False), max_faces)
+        except (NativeCrash, MeshlabError):  # its view reads "no preview": nothing to keep
+            continue
+        if len(mesh.faces):
+            copies[copy_name(named)] = (named, mesh)
+    for name, (_, mesh) in copies.items():
+        write_mesh_atomic(mesh, out / name, file_type="ply")
+    for old in sorted((out / PICTURED).glob("*.ply")):
+        if f"{PICTURED}/{old.name}" not in copies:  # a copy the page no longer draws
+            old.unlink()
+    write_text_atomic(out / INDEX, json.dumps({named: name for name, (named, _) in copies.items()},
+                                              indent=1, sort_keys=True) + "\n", mode=0o644)
+    with atomic_path(out / "results.sqlite", mode=0o644) as tmp:
+        with ResultStore(tmp) as store:
+            for row in rows:
+                store.put(row)
+    for name in CARRIED:
+        if (source / name).is_file() and (source / name).resolve() != (out / name).resolve():
+            write_text_atomic(out / name, (source / name).read_text(), mode=0o644)
+    return len(copies)
