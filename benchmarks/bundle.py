@@ -56,8 +56,8 @@ def copy_name(named: str) -> str:
     return f"{PICTURED}/{hashlib.sha256(named.encode()).hexdigest()[:16]}.ply"
 
 
-def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], source: Path, out: Path, max_faces: int) -> int:
-    """Make ``out`` the bundle of a page built from the results folder ``source``; returns the meshes kept.
+def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], source: Path, out: Path, max_faces: int) -> None:
+    """Make ``out`` the bundle of a page built from the results folder ``source``.
 
     rows: the rows the page shows; drawn: every mesh its figures drew, the path named -> the file read;
     max_faces: the faces a figure draws at most (copies are decimated to it: what the page shows).
@@ -86,4 +86,3 @@ def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], source: Path
     for name in CARRIED:
         if (source / name).is_file() and (source / name).resolve() != (out / name).resolve():
             write_text_atomic(out / name, (source / name).read_text(), mode=0o644)
-    return len(copies)
