@@ -5,7 +5,8 @@
 - ``results.sqlite``: every row the page shows (the current one of each case; superseded rows stay behind);
 - ``plan.json`` and ``compute.jsonl`` of RESULTS, as they are;
 - ``pictured/``: the meshes the page's figures draw (reconstructions and ground truth), decimated as drawn,
-  and ``meshes.json``, which maps the path a row (or its dataset) names to its copy there.
+  and ``meshes.json``, which maps the path a row (or its dataset) names to its copy there;
+- ``datasets.json``: the settings (``dataset.json``) of each dataset the rows name, for the page's footer.
 
 So OUT is a results folder itself: ``nkf-bench report OUT -o DIR`` rebuilds the same page on a machine that
 has neither the datasets nor the meshes, and ``reproduce`` into a copy of OUT computes only the rows it does
@@ -30,6 +31,7 @@ from data_gen.native import NativeCrash
 from nkf.interface import one_line
 
 INDEX = "meshes.json"
+DATASETS = "datasets.json"
 PICTURED = "pictured"
 CARRIED = ("plan.json", "compute.jsonl")  # what the report reads beside the store
 
@@ -51,15 +53,35 @@ def read_index(folder: Path) -> dict[str, Path]:
     return {named: Path(folder) / copy for named, copy in names.items()}
 
 
+def read_datasets(folder: Path) -> dict[str, dict]:
+    """The dataset settings the bundle at ``folder`` keeps: dataset folder a row names -> its dataset.json.
+
+    {} when it keeps none; ValueError naming the file when ``datasets.json`` is not such a map.
+    """
+    path = Path(folder) / DATASETS
+    if not path.is_file():
+        return {}
+    try:
+        settings = json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid JSON ({one_line(exc)})") from None
+    if not isinstance(settings, dict) or not all(isinstance(v, dict) for v in settings.values()):
+        raise ValueError(f"{path}: not a map of dataset settings written by `nkf-bench report --bundle`")
+    return settings
+
+
 def copy_name(named: str) -> str:
     """Where a bundle keeps its copy of the mesh a row names at ``named`` (relative to the bundle)."""
     return f"{PICTURED}/{hashlib.sha256(named.encode()).hexdigest()[:16]}.ply"
 
 
-def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], source: Path, out: Path, max_faces: int) -> None:
+def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], datasets: dict[str, dict], source: Path,
+                 out: Path, max_faces: int) -> None:
     """Make ``out`` the bundle of a page built from the results folder ``source``.
 
     rows: the rows the page shows; drawn: every mesh its figures drew, the path named -> the file read;
+    datasets: the settings of the datasets the page read (dataset folder -> its dataset.json), kept for the
+    ones the rows name;
     max_faces: the faces a figure draws at most (copies are decimated to it: what the page shows).
     ``out`` may be ``source``: every mesh is read before any file of ``out`` is replaced.
     """
@@ -79,6 +101,9 @@ def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], source: Path
             old.unlink()
     write_text_atomic(out / INDEX, json.dumps({named: name for name, (named, _) in copies.items()},
                                               indent=1, sort_keys=True) + "\n", mode=0o644)
+    named = {r.dataset for r in rows}
+    write_text_atomic(out / DATASETS, json.dumps({d: v for d, v in datasets.items() if d in named},
+                                                 indent=1, sort_keys=True) + "\n", mode=0o644)
     with atomic_path(out / "results.sqlite", mode=0o644) as tmp:
         with ResultStore(tmp) as store:
             for row in rows:

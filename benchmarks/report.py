@@ -29,7 +29,7 @@ import trimesh
 
 from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
-from benchmarks.bundle import read_index, write_bundle
+from benchmarks.bundle import read_datasets, read_index, write_bundle
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
 from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, Setting,
                                    experiments, with_extra_methods)
@@ -64,6 +64,7 @@ class Page:
     compute: list[dict[str, Any]] = field(default_factory=list)  # the lines of compute.jsonl
     copies: dict[str, Path] = field(default_factory=dict)  # a bundle's copies of the meshes rows name (benchmarks.bundle)
     drawn: dict[str, Path] = field(default_factory=dict)  # every mesh a figure drew: the path named -> the file read
+    datasets: dict[str, dict] = field(default_factory=dict)  # dataset folder -> its dataset.json (else the bundle's copy)
 
 
 def tables():
@@ -565,10 +566,14 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> Mark
     generator = []
     for d in datasets:
         try:
-            manifest = json.loads((Path(d) / "dataset.json").read_text())
-            generator.append(f"{d}: generator {manifest.get('generator_version', '?')}, seed {manifest.get('seed', '?')}")
+            settings = json.loads((Path(d) / "dataset.json").read_text())
+            if isinstance(settings, dict):
+                page.datasets[d] = settings
         except (OSError, ValueError):
-            generator.append(f"{d}: dataset.json not found")
+            pass  # the bundle's copy, when the page is built from one
+        manifest = page.datasets.get(d)
+        generator.append(f"{d}: generator {manifest.get('generator_version', '?')}, seed {manifest.get('seed', '?')}"
+                         if manifest is not None else f"{d}: dataset.json not found")
     settings = plan.get("preset", {})
     pending = sorted(set(plan.get("needed", {})) - set(plan.get("jobs", {})))
     outside = {r.provenance["method"]["name"]: r.provenance["method"] for r in rows
@@ -653,7 +658,7 @@ def build_report(results: Path, out: Path, bundle: bool = False) -> Path:
         raise ValueError(f"{db}: holds no result rows")
     plan = read_plan(db.parent / "plan.json")
     groups = group(rows)
-    page = Page([], [], copies=read_index(db.parent))
+    page = Page([], [], copies=read_index(db.parent), datasets=read_datasets(db.parent))
     compute_path = db.parent / "compute.jsonl"
     if compute_path.is_file():
         page.compute = _compute_lines(compute_path)
@@ -682,6 +687,6 @@ def build_report(results: Path, out: Path, bundle: bool = False) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if bundle:
-        write_bundle(rows, page.drawn, db.parent, out, VIEW_FACES)
+        write_bundle(rows, page.drawn, page.datasets, db.parent, out, VIEW_FACES)
     write_text_atomic(out / "index.html", doc + "\n", mode=0o644)  # a page to publish: readable whatever the umask
     return out / "index.html"

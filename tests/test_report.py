@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from benchmarks.bundle import INDEX, PICTURED, read_index
+from benchmarks.bundle import DATASETS, INDEX, PICTURED, read_index
 from benchmarks.metrics import EMPTY
 from benchmarks.report import Page, build_report, viewers
 from benchmarks.store import ResultRow, ResultStore
@@ -270,6 +270,7 @@ def test_a_bundle_rebuilds_its_page_with_no_dataset_or_mesh_files_and_holds_only
     (data / "chair" / "s0").mkdir(parents=True)
     meshes.mkdir()
     trimesh.creation.box().export(data / "chair" / "s0" / "mesh.ply")
+    (data / "dataset.json").write_text('{"generator_version": "9.9", "seed": 7}')
     for name, level in (("nkf", 2), ("ns", 1), ("old", 3)):
         trimesh.creation.icosphere(subdivisions=level).export(meshes / f"{name}.ply")
 
@@ -294,10 +295,15 @@ def test_a_bundle_rebuilds_its_page_with_no_dataset_or_mesh_files_and_holds_only
     again = build_report(bundle, tmp_path / "again").read_text()
     assert _views(again) == _views(first)  # the same views, drawn from the bundle's copies
     assert again[again.index("<h2"):again.index("<footer")] == first[first.index("<h2"):first.index("<footer")]
+    assert f"{data}: generator 9.9, seed 7" in first and f"{data}: generator 9.9, seed 7" in again  # the footer's data
     # bundled again in place: a copy the page no longer draws goes
     (bundle / PICTURED / "0123456789abcdef.ply").write_bytes(b"")
     assert _views(build_report(bundle, bundle, bundle=True).read_text()) == _views(first)
     assert sorted((bundle / PICTURED).iterdir()) == sorted(read_index(bundle).values())
     (bundle / INDEX).write_text('{"/some/mesh.ply": "../../elsewhere.ply"}')
     with pytest.raises(ValueError, match="meshes.json: not a mesh index"):
+        build_report(bundle, tmp_path / "broken")
+    (bundle / INDEX).unlink()
+    (bundle / DATASETS).write_text('["not", "a", "map"]')
+    with pytest.raises(ValueError, match="datasets.json: not a map of dataset settings"):
         build_report(bundle, tmp_path / "broken")
