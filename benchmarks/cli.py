@@ -492,7 +492,7 @@ def add_zoo_parser(commands: argparse._SubParsersAction) -> None:
         epilog="examples:\n  nkf-bench zoo list\n  nkf-bench datagen --preset zoo --out data/zoo\n"
                "  nkf-bench zoo train 'nkf,all,noise=0,n=1000'\n  nkf-bench zoo publish 'nkf,all,noise=0,n=1000'")
     actions = zoo.add_subparsers(dest="zoo_action", metavar="ACTION", required=True)
-    listing = actions.add_parser("list", help="every zoo job: recipe, whether published, converged, CPU hours")
+    listing = actions.add_parser("list", help="every zoo job: recipe, the dataset it trains on, whether published, converged, CPU hours")
     listing.set_defaults(handler=run_zoo)
     for name, text in (("train", "train (or resume) one zoo job into RUNS/KEY, building its dataset first if missing"),
                        ("publish", "copy the finished run RUNS/KEY into checkpoints/zoo/KEY")):
@@ -520,9 +520,7 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     if args.zoo_action == "list":
         published = zoo.entries()
         for key, job in known.items():
-            recipe, base = zoo.training_recipe(job), zoo.parent(job)
-            start = "" if base is None else f" from {base.key}"
-            print(f"{key:45s} {recipe.steps} x {recipe.batch_shapes} shapes{start}  {zoo.state(job, published.get(key))}")
+            print(zoo.listing_line(job, published.get(key)))
         return 0
     if args.key not in known:
         parser.error(f"{args.key!r} is not a zoo job (see `nkf-bench zoo list`)")

@@ -275,6 +275,16 @@ def state(job: ModelJob, entry: dict[str, Any] | None) -> str:
     return "; ".join(parts) or "not trained"
 
 
+def listing_line(job: ModelJob, entry: dict[str, Any] | None) -> str:
+    """The line ``zoo list`` prints for ``job``: its key, steps x shapes per step, the parent it fine-tunes,
+    the dataset folder it trains on (under ``--data``; ``zoo train`` builds it when missing) and its
+    :func:`state`."""
+    plan, base = training_recipe(job), parent(job)
+    start = "" if base is None else f" from {base.key}"
+    return (f"{job.key:45s} {plan.steps} x {plan.batch_shapes} shapes{start} on {dataset_of(job, Path(), plan)}  "
+            f"{state(job, entry)}")
+
+
 def entry_path(key: str) -> Path:
     return ZOO / key / "model.pt"
 

@@ -365,3 +365,13 @@ def test_the_noisiest_nkf_jobs_solve_with_their_lambda_and_fine_tune_the_noise_f
     weighted = {e.job for s in experiments(PRESETS["quick"], ("weighted",))[0].settings for e in s.entries
                 if e.label == "nkf"}
     assert weighted < table1 and nkf_job(0.0) == keys["nkf,all,noise=0,n=1000"]
+
+
+def test_zoo_list_names_the_dataset_each_job_trains_on():
+    # the all-category OccNet trains on zoo-200 (32 min to build), the wall-free scene models on their own rooms
+    jobs_ = zoo.zoo_jobs()
+    line = zoo.listing_line(jobs_["onet,all,noise=0,n=1000"], None)
+    assert line.startswith("onet,all,noise=0,n=1000 ") and " shapes on zoo-200 " in line
+    assert " from onet,all,noise=0,n=1000 on zoo-200 " in zoo.listing_line(jobs_["onet,all,noise=0.0025,n=1000"], None)
+    assert " on zoo-rooms-nowalls " in zoo.listing_line(jobs_["nkf,room,noise=0,n=2000,walls=none"], None)
+    assert " on zoo " in zoo.listing_line(jobs_["nkf,chair,noise=0,n=1000"], None)
