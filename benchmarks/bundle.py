@@ -25,10 +25,9 @@ import trimesh
 from benchmarks.reconstruct import write_mesh_atomic
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.viewer import decimate
-from data_gen.files import atomic_path, write_text_atomic
+from data_gen.files import atomic_path, read_json, write_text_atomic
 from data_gen.meshlab import MeshlabError
 from data_gen.native import NativeCrash
-from nkf.interface import one_line
 
 INDEX = "meshes.json"
 DATASETS = "datasets.json"
@@ -42,12 +41,7 @@ def read_index(folder: Path) -> dict[str, Path]:
     ValueError naming the file when ``meshes.json`` is not an index of copies inside ``folder``.
     """
     path = Path(folder) / INDEX
-    if not path.is_file():
-        return {}
-    try:
-        names = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid JSON ({one_line(exc)})") from None
+    names = read_json(path, {})
     if not isinstance(names, dict) or not all(isinstance(k, str) and v == copy_name(k) for k, v in names.items()):
         raise ValueError(f"{path}: not a mesh index written by `nkf-bench report --bundle`")
     return {named: Path(folder) / copy for named, copy in names.items()}
@@ -59,12 +53,7 @@ def read_datasets(folder: Path) -> dict[str, dict]:
     {} when it keeps none; ValueError naming the file when ``datasets.json`` is not such a map.
     """
     path = Path(folder) / DATASETS
-    if not path.is_file():
-        return {}
-    try:
-        settings = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid JSON ({one_line(exc)})") from None
+    settings = read_json(path, {})
     if not isinstance(settings, dict) or not all(isinstance(v, dict) for v in settings.values()):
         raise ValueError(f"{path}: not a map of dataset settings written by `nkf-bench report --bundle`")
     return settings

@@ -39,8 +39,7 @@ from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, group, per_category, ranks, stat, summarise
 from benchmarks.templating import Markup, macros, render
 from benchmarks.viewer import viewer_figure, viewer_script
-from data_gen.files import write_text_atomic
-from nkf.interface import one_line
+from data_gen.files import read_json, write_text_atomic
 from nkf.train import cpu_hours, read_history
 
 TABLE_METRICS = ("iou", "chamfer_l1", "normal_consistency", "fscore_1")
@@ -628,12 +627,7 @@ def claims_table(exps: Sequence[Experiment], groups, plan: dict[str, Any]) -> Ma
 
 def read_plan(path: Path) -> dict[str, Any]:
     """The plan.json ``reproduce`` wrote ({} when there is none); ValueError naming the file if it is not one."""
-    if not path.is_file():
-        return {}
-    try:
-        plan = json.loads(path.read_text())
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid JSON ({one_line(exc)}); delete it or rerun `nkf-bench reproduce`") from None
+    plan = read_json(path, {}, "; delete it or rerun `nkf-bench reproduce`")
     shapes = {"preset": dict, "jobs": dict, "needed": dict}
     wrong = [k for k, kind in shapes.items() if not isinstance(plan, dict) or not isinstance(plan.get(k, {}), kind)]
     jobs = plan.get("jobs", {}) if isinstance(plan, dict) and isinstance(plan.get("jobs", {}), dict) else {}

@@ -32,7 +32,7 @@ import numpy as np
 from data_gen import GENERATOR_VERSION, csg
 from data_gen.cluster import TaskFailed, absolute, completed
 from data_gen.categories.registry import SHAPENET_CATEGORIES
-from data_gen.files import atomic_dir, dumps_json, remove_stale_temporaries, write_text_atomic
+from data_gen.files import atomic_dir, dumps_json, read_json, remove_stale_temporaries, write_text_atomic
 from data_gen.shapefiles import SampleConfig, is_complete, write_shape_files
 
 SPLITS = ("train", "val", "test")
@@ -235,9 +235,11 @@ def _check_identity(out: Path, config: DatasetConfig) -> None:
     settings = out / "dataset.json"
     if settings.exists():
         try:
-            existing = json.loads(settings.read_text())
-        except json.JSONDecodeError:
-            raise DatasetError(f"{settings}: corrupt settings file; remove it or use a new --out") from None
+            existing = read_json(settings)
+        except ValueError:  # cut short, or not text
+            existing = None
+        if not isinstance(existing, dict):
+            raise DatasetError(f"{settings}: corrupt settings file; remove it or use a new --out")
         if existing != config.identity():
             changed = sorted(k for k in config.identity() if existing.get(k) != config.identity()[k])
             raise DatasetError(f"{out}: holds a dataset built with other settings ({', '.join(changed)}); "

@@ -47,6 +47,20 @@ def dumps_json(obj: Any) -> str:
     return json.dumps(obj, indent=2, sort_keys=True) + "\n"
 
 
+def read_json(path: Path, missing: Any = None, fix: str = "") -> Any:
+    """The JSON value stored at ``path``; ``missing`` when there is no such file.
+
+    ValueError naming the file, on one line, when it is not valid JSON (``fix`` is appended: what to do).
+    """
+    path = Path(path)
+    if not path.is_file():
+        return missing
+    try:
+        return json.loads(path.read_text())
+    except ValueError as exc:  # UnicodeDecodeError included
+        raise ValueError(f"{path}: not valid JSON ({' '.join(str(exc).split())}){fix}") from None
+
+
 def is_temporary(name: str) -> bool:
     """Whether ``name`` is one of :func:`atomic_path`'s temporary names."""
     return name.startswith(".") and TEMP_MARK in name

@@ -86,3 +86,10 @@ def test_changed_settings_are_refused(tmp_path, cli):
     result = cli(*BUILD, "--out", str(out), "--seed", "3")
     assert result.returncode == 2
     assert "other settings (seed)" in result.stderr
+    # a settings file cut short, not text or not a map: one line naming it, and nothing built
+    for broken in (b'{"seed": ', b"\xff\xfe", b"[1, 2]"):
+        (out / "dataset.json").write_bytes(broken)
+        result = cli(*BUILD, "--out", str(out), "--no-rooms", "--categories", "chair")
+        assert result.returncode == 2 and "Traceback" not in result.stderr
+        assert f"{out / 'dataset.json'}: corrupt settings file" in result.stderr
+        assert (out / "dataset.json").read_bytes() == broken

@@ -9,7 +9,8 @@ import torch
 import trimesh
 
 from benchmarks.reconstruct import write_mesh_atomic
-from data_gen.files import atomic_dir, atomic_path, is_temporary, remove_stale_temporaries, write_text_atomic
+from data_gen.files import (atomic_dir, atomic_path, is_temporary, read_json, remove_stale_temporaries,
+                            write_text_atomic)
 
 
 class Boom(RuntimeError):
@@ -119,3 +120,18 @@ def test_a_killed_but_unreaped_writer_counts_as_gone(tmp_path):
 def _state(pid):
     text = open(f"/proc/{pid}/stat").read()
     return text[text.rindex(")") + 2]
+
+
+def test_read_json_is_the_default_for_a_missing_file_and_names_a_broken_one_on_one_line(tmp_path):
+    assert read_json(tmp_path / "absent.json") is None and read_json(tmp_path / "absent.json", {}) == {}
+    (tmp_path / "ok.json").write_text('{"a": [1, 2]}')
+    assert read_json(tmp_path / "ok.json") == {"a": [1, 2]}
+    (tmp_path / "cut.json").write_text('{"a": [1,\n')  # a write cut short
+    with pytest.raises(ValueError) as info:
+        read_json(tmp_path / "cut.json", fix="; delete it")
+    message = str(info.value)
+    assert message.startswith(f"{tmp_path / 'cut.json'}: not valid JSON (") and message.endswith("); delete it")
+    assert "\n" not in message
+    (tmp_path / "bytes.json").write_bytes(b"\xff\xfe{")  # not UTF-8
+    with pytest.raises(ValueError, match="bytes.json: not valid JSON"):
+        read_json(tmp_path / "bytes.json")

@@ -307,3 +307,10 @@ def test_a_bundle_rebuilds_its_page_with_no_dataset_or_mesh_files_and_holds_only
     (bundle / DATASETS).write_text('["not", "a", "map"]')
     with pytest.raises(ValueError, match="datasets.json: not a map of dataset settings"):
         build_report(bundle, tmp_path / "broken")
+    (bundle / DATASETS).write_text('{"cut short')
+    with pytest.raises(ValueError, match="datasets.json: not valid JSON"):
+        build_report(bundle, tmp_path / "broken")
+    (bundle / DATASETS).unlink()
+    (bundle / "plan.json").write_text("{")
+    with pytest.raises(ValueError, match=r"plan.json: not valid JSON \(.*\); delete it or rerun"):
+        build_report(bundle, tmp_path / "broken")
