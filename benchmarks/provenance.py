@@ -26,6 +26,14 @@ def git_commit() -> str:
         return "unknown"
 
 
+def shown_path(path: str | Path) -> str:
+    """``path`` as a page shows it: relative to the project's checkout when inside it, else as given."""
+    try:
+        return str(Path(path).resolve().relative_to(ROOT))
+    except (ValueError, OSError):
+        return str(path)
+
+
 def cpu_name() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():

@@ -35,6 +35,7 @@ from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, S
                                    experiments, with_extra_methods)
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
+from benchmarks.provenance import shown_path
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, group, per_category, ranks, stat, summarise
 from benchmarks.templating import Markup, macros, render
@@ -571,8 +572,9 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> Mark
         except (OSError, ValueError):
             pass  # the bundle's copy, when the page is built from one
         manifest = page.datasets.get(d)
-        generator.append(f"{d}: generator {manifest.get('generator_version', '?')}, seed {manifest.get('seed', '?')}"
-                         if manifest is not None else f"{d}: dataset.json not found")
+        generator.append(f"{shown_path(d)}: generator {manifest.get('generator_version', '?')}, "
+                         f"seed {manifest.get('seed', '?')}" if manifest is not None
+                         else f"{shown_path(d)}: dataset.json not found")
     settings = plan.get("preset", {})
     pending = sorted(set(plan.get("needed", {})) - set(plan.get("jobs", {})))
     outside = {r.provenance["method"]["name"]: r.provenance["method"] for r in rows

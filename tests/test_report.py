@@ -11,6 +11,7 @@ import trimesh
 
 from benchmarks.bundle import DATASETS, INDEX, PICTURED, read_index
 from benchmarks.metrics import EMPTY
+from benchmarks.provenance import ROOT, shown_path
 from benchmarks.report import Page, build_report, viewers
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, ranks, stat
@@ -258,6 +259,12 @@ def test_validation_curves_get_one_panel_per_model_tall_enough_for_every_job():
     assert "<!-- all,noise=0,n=1000 (not converged) -->" in svg
     one = str(_curves_svg({"nkf,all,noise=0,n=1000": curve}))
     assert height(svg) > 2 * height(one)  # the panels grow with their legends instead of cutting them off
+
+
+def test_the_footer_names_a_dataset_inside_the_checkout_by_its_relative_path(tmp_path):
+    assert shown_path(ROOT / "data" / "quick") == "data/quick"  # not the machine's absolute path
+    assert shown_path(str(ROOT / "data" / ".." / "data" / "quick")) == "data/quick"
+    assert shown_path(tmp_path / "quick") == str(tmp_path / "quick")  # outside the checkout: as given
 
 
 def _views(text):
