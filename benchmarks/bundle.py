@@ -10,7 +10,7 @@
 
 So OUT is a results folder itself: ``nkf-bench report OUT -o DIR`` rebuilds the same page on a machine that
 has neither the datasets nor the meshes, and ``reproduce`` into a copy of OUT computes only the rows it does
-not hold (``docs/leaderboard`` is meant to be one: it becomes one at its next rebuild).
+not hold.  ``docs/leaderboard`` is one.
 """
 
 from __future__ import annotations
