@@ -111,7 +111,12 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {}
+RETRAINS: dict[str, Recipe] = {
+    # the 6-category OccNet gained +0.017 in the last quarter of its 24000 steps: twice the steps, on the
+    # zoo's shapes as before (its all-category job gained +0.049 validation IoU from the same change)
+    "onet,airplane+lamp+display+rifle+chair+cabinet,noise=0,n=1000": dataclasses.replace(
+        RECIPES["onet"], dataset=DATASET, subset_dataset=None, subset_steps=None),
+}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
