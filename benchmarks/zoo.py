@@ -57,8 +57,8 @@ ENTRY = "entry.json"
 @dataclass(frozen=True)
 class Recipe:
     """How the zoo trains one model: budget, shapes per step, peak step size, warm-up, EMA decay, validation
-    cadence, volume points per shape and the datagen preset of its training shapes (``subset_dataset`` and
-    ``subset_steps``: the preset and budget of its jobs on some of the object categories, where they differ).
+    cadence, volume points per shape and the datagen preset of its training shapes (``subset_dataset``: the
+    preset of its jobs on some of the object categories, where it differs).
     val_shapes: validation shapes per category (4: 52 over the 13 object categories; scene jobs take
     ROOM_VAL_SHAPES)."""
 
@@ -72,7 +72,6 @@ class Recipe:
     dataset: str = DATASET
     val_shapes: int = 4
     subset_dataset: str | None = None
-    subset_steps: int | None = None
 
 
 # The EMA starts from the first step's weights with no bias correction, so its decay must leave them a
@@ -85,11 +84,10 @@ RECIPES: dict[str, Recipe] = {
     # recipe it replaced, 4000 steps of 32 shapes at 5e-4, was step-limited (ONET_BEFORE_STUDY). On the
     # zoo's 100 shapes per category its training loss kept falling while validation flattened, so it
     # trains on twice the shapes; but on 6 categories twice the shapes scored lower (validation IoU 0.662
-    # against 0.679), so its 6-category job keeps the zoo's. Over 24000 steps the all-category job gained
-    # +0.018 in the last quarter (0.689 at 18000, 0.707 at 24000), so it trains for 48000; the 6-category
-    # job's entry is of the 24000-step budget.
+    # against 0.679), so its 6-category job keeps the zoo's. Over 24000 steps both jobs gained more than
+    # 0.005 in the last quarter (all: +0.018, 6 categories: +0.017), so they train for 48000 (0.756 and 0.695).
     "onet": Recipe(steps=48000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
-                   dataset=DATASET_200, subset_dataset=DATASET, subset_steps=24000),
+                   dataset=DATASET_200, subset_dataset=DATASET),
     "lig": Recipe(steps=3000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
 }
 
@@ -112,10 +110,8 @@ FINETUNE: dict[str, Recipe] = {
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
 RETRAINS: dict[str, Recipe] = {
-    # the 6-category OccNet gained +0.017 in the last quarter of its 24000 steps: twice the steps, on the
-    # zoo's shapes as before (its all-category job gained +0.049 validation IoU from the same change)
-    "onet,airplane+lamp+display+rifle+chair+cabinet,noise=0,n=1000": dataclasses.replace(
-        RECIPES["onet"], dataset=DATASET, subset_dataset=None, subset_steps=None),
+    # LIG gained +0.044 in the last quarter of its 3000 steps (0.715 at 2000, 0.759 at 3000): twice the steps
+    "lig,all,noise=0,n=1000": dataclasses.replace(RECIPES["lig"], steps=6000),
 }
 
 
@@ -148,9 +144,8 @@ def recipe(job: ModelJob) -> Recipe:
         scene = job.categories == (ROOM_CATEGORY,)
         if scene:
             plan = dataclasses.replace(plan, val_shapes=ROOM_VAL_SHAPES)
-        elif job.categories and (plan.subset_dataset or plan.subset_steps):  # on some of the object categories
-            plan = dataclasses.replace(plan, dataset=plan.subset_dataset or plan.dataset,
-                                       steps=plan.subset_steps or plan.steps)
+        elif job.categories and plan.subset_dataset:  # on some of the object categories
+            plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
         return plan
     plan = FINETUNE[job.model]
     if job.partial:

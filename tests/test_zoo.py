@@ -151,7 +151,7 @@ def test_a_recipe_naming_another_dataset_trains_there_and_stales_entries_of_the_
     assert (zoo_200.objects.val, zoo_200.objects.test) == (zoo_100.objects.val, zoo_100.objects.test)
 
 
-def test_a_recipes_subset_dataset_and_steps_are_where_and_how_long_its_jobs_on_some_object_categories_train(monkeypatch):
+def test_a_recipes_subset_dataset_is_where_its_jobs_on_some_object_categories_train(monkeypatch):
     jobs_ = zoo.zoo_jobs()
     six, every = "airplane+lamp+display+rifle+chair+cabinet,noise=0,n=1000", "all,noise=0,n=1000"
     monkeypatch.setitem(zoo.RECIPES, "nkf", dataclasses.replace(zoo.RECIPES["nkf"], dataset="zoo-200",
@@ -164,10 +164,9 @@ def test_a_recipes_subset_dataset_and_steps_are_where_and_how_long_its_jobs_on_s
     # OccNet: all categories on the larger set, the 6-category job on the zoo's, whose committed entry it matches
     assert zoo.dataset_of(jobs_[f"onet,{every}"], Path("d")) == Path("d/zoo-200")
     assert zoo.dataset_of(jobs_[f"onet,{six}"], Path("d")) == Path("d/zoo")
-    # and for its own budget: the 6-category entry stays current beside the longer all-category recipe
+    # with the same budget otherwise: the 6-category entry is current under the recipe
     plans = {key: zoo.recipe(jobs_[f"onet,{key}"]) for key in (six, every)}
-    assert plans[six].steps == zoo.RECIPES["onet"].subset_steps < plans[every].steps == zoo.RECIPES["onet"].steps
-    assert dataclasses.replace(plans[six], steps=0, dataset="") == dataclasses.replace(plans[every], steps=0, dataset="")
+    assert dataclasses.replace(plans[six], dataset="") == dataclasses.replace(plans[every], dataset="")
     assert zoo.checkpoint(jobs_[f"onet,{six}"]) == zoo.entry_path(f"onet,{six}")
     # a recipe without subset settings trains its subset jobs as its all-category ones
     assert zoo.recipe(jobs_[CHAIRS]).steps == zoo.RECIPES["nkf"].steps
