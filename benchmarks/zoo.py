@@ -110,7 +110,10 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {}
+RETRAINS: dict[str, Recipe] = {
+    # LIG gained +0.0057 in the last quarter of its 6000 steps (0.813 at 4500, 0.819 at 5500): twice again
+    "lig,all,noise=0,n=1000": dataclasses.replace(RECIPES["lig"], steps=12000),
+}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
