@@ -89,7 +89,7 @@ RECIPES: dict[str, Recipe] = {
     "onet": Recipe(steps=48000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
                    dataset=DATASET_200, subset_dataset=DATASET),
     # LIG: over 3000 steps it gained +0.044 in the last quarter (0.715 at 2000, 0.759 at 3000), so 6000 (0.819)
-    "lig": Recipe(steps=6000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^3000 < 1e-3
+    "lig": Recipe(steps=6000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^6000 < 1e-3
 }
 
 # OccNet's first zoo recipe, the published one: what its factor study varies
