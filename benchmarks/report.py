@@ -571,10 +571,9 @@ def _footer(rows: Sequence[ResultRow], plan: dict[str, Any], page: Page) -> Mark
                 page.datasets[d] = settings
         except (OSError, ValueError):
             pass  # the bundle's copy, when the page is built from one
-        manifest = page.datasets.get(d)
-        generator.append(f"{shown_path(d)}: generator {manifest.get('generator_version', '?')}, "
-                         f"seed {manifest.get('seed', '?')}" if manifest is not None
-                         else f"{shown_path(d)}: dataset.json not found")
+        manifest, shown = page.datasets.get(d), shown_path(d)
+        generator.append(f"{shown}: dataset.json not found" if manifest is None else
+                         f"{shown}: generator {manifest.get('generator_version', '?')}, seed {manifest.get('seed', '?')}")
     settings = plan.get("preset", {})
     pending = sorted(set(plan.get("needed", {})) - set(plan.get("jobs", {})))
     outside = {r.provenance["method"]["name"]: r.provenance["method"] for r in rows
