@@ -88,8 +88,9 @@ RECIPES: dict[str, Recipe] = {
     # 0.005 in the last quarter (all: +0.018, 6 categories: +0.017), so they train for 48000 (0.756 and 0.695).
     "onet": Recipe(steps=48000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
                    dataset=DATASET_200, subset_dataset=DATASET),
-    # LIG: over 3000 steps it gained +0.044 in the last quarter (0.715 at 2000, 0.759 at 3000), so 6000 (0.819)
-    "lig": Recipe(steps=6000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^6000 < 1e-3
+    # LIG: over 3000 steps it gained +0.044 in the last quarter (0.715 at 2000, 0.759 at 3000), over 6000
+    # +0.0057 (0.819), so 12000 (0.852, +0.0039)
+    "lig": Recipe(steps=12000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^12000 < 1e-3
 }
 
 # OccNet's first zoo recipe, the published one: what its factor study varies
@@ -110,10 +111,7 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {
-    # LIG gained +0.0057 in the last quarter of its 6000 steps (0.813 at 4500, 0.819 at 5500): twice again
-    "lig,all,noise=0,n=1000": dataclasses.replace(RECIPES["lig"], steps=12000),
-}
+RETRAINS: dict[str, Recipe] = {}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
