@@ -88,9 +88,10 @@ RECIPES: dict[str, Recipe] = {
     # 0.005 in the last quarter (all: +0.018, 6 categories: +0.017), so they train for 48000 (0.756 and 0.695).
     "onet": Recipe(steps=48000, batch_shapes=4, lr=2e-3, warmup=1000, ema=0.9995, val_every=2000, n_volume=2048,
                    dataset=DATASET_200, subset_dataset=DATASET),
-    # LIG: over 3000 steps it gained +0.044 in the last quarter (0.715 at 2000, 0.759 at 3000), over 6000
-    # +0.0057 (0.819), so 12000 (0.852, +0.0039)
-    "lig": Recipe(steps=12000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^12000 < 1e-3
+    # LIG: over 3000 steps it gained +0.044 in the last quarter (0.715 at 2000, 0.759 at 3000), so 6000 (0.819,
+    # +0.0057). Over 12000 its encoder's validation IoU converged (0.852, +0.0039), but its test-time fits, what
+    # reconstruction measures, got worse (Table 3's unseen shapes: 0.674 against 0.752), so it stays at 6000.
+    "lig": Recipe(steps=6000, batch_shapes=8, lr=1e-3, warmup=200, ema=0.997, val_every=500),  # 0.997^6000 < 1e-3
 }
 
 # OccNet's first zoo recipe, the published one: what its factor study varies
