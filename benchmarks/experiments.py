@@ -361,7 +361,9 @@ def table2(p: Preset) -> Experiment:
     return Experiment("table2", "Completion from partial clouds, one model over all categories (Tables 2 and 9)",
                       (setting,), (claim,), ("One completion model over all categories, where the paper trains one per "
                                              "category; the baseline is Conv-OccNet, where the paper's per-category "
-                                             "table has Conv-OccNet*.",))
+                                             "table has Conv-OccNet*. What one model per category changes is "
+                                             "measured on single categories under Table 2 "
+                                             "(benchmarks.percat_study).",))
 
 
 def table3(p: Preset) -> Experiment:

@@ -35,6 +35,7 @@ from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, S
                                    experiments, with_extra_methods)
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
+from benchmarks.percat_study import read_study
 from benchmarks.provenance import shown_path
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, group, per_category, ranks, stat, summarise
@@ -202,7 +203,22 @@ def section_table2(definition: Experiment, groups: Groups, page: Page) -> Markup
                "nkf": {c: v["iou"] for c, v in paper.TABLE9["nkf"].items()}}
     return (method_table(exp, labels, TABLE_METRICS, ref, "partial input (≤ 50 % of the surface)")
             + tables().details("per category IoU (Table 9)", category_table(exp, labels, "iou", per_ref))
-            + viewers(exp, labels, page))
+            + percat_table(read_study()) + viewers(exp, labels, page))
+
+
+def percat_table(study: dict[str, dict[str, Any]]) -> Markup:
+    """Table 2's deviation measured (benchmarks.percat_study): per studied category, both protocols' IoU and gaps."""
+    if not study:
+        return Markup()
+    rows = [{**r, "tunes": [{"name": name(m), "steps": t["steps"], "cpu_hours": t["cpu_hours"],
+                             "converged": (t.get("convergence") or {}).get("converged")}
+                            for m, t in r.get("fine_tunes", {}).items()]}
+            for r in study.values()]
+    note = ("Each fine-tune starts from the zoo's all-category completion entry of its model and follows the zoo's "
+            "fine-tune recipe of that model on 400 training shapes of the category; "
+            "`python -m benchmarks.percat_study train|score CATEGORY` reproduces a row.")
+    return tables().details(f"one model per category, as in the paper: measured on {len(rows)} "
+                            f"categor{'y' if len(rows) == 1 else 'ies'}", sections().percat(rows) + tables().note(note))
 
 
 def section_table3(definition: Experiment, groups: Groups, page: Page) -> Markup:
