@@ -41,7 +41,8 @@ def decimate(mesh: trimesh.Trimesh, max_faces: int = DEFAULT_MAX_FACES) -> trime
     cannot draw them and pymeshlab's decimation segfaults on them.  The
     decimation runs in a child process, so a crash raises
     :class:`data_gen.native.NativeCrash` instead of ending the report.  The
-    result is deterministic: the same input gives the same vertices and faces.
+    result is deterministic (the same input gives the same vertices and faces), clean, and decimating
+    it again returns it unchanged, so a page rebuilt from its bundle's copies draws what it drew.
     """
     if max_faces < 1:
         raise ValueError(f"max_faces must be positive, got {max_faces}")
@@ -49,7 +50,9 @@ def decimate(mesh: trimesh.Trimesh, max_faces: int = DEFAULT_MAX_FACES) -> trime
     if len(clean.faces) <= max_faces:
         return clean
     vertices, faces = quadric_decimation(clean.vertices, clean.faces, max_faces)
-    return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+    # the decimation can leave duplicate faces; cleaned once more, a copy decimated again comes back as itself
+    return clean_trimesh(trimesh.Trimesh(vertices=vertices, faces=faces, process=False), "decimated mesh",
+                         allow_empty=True)
 
 
 def _b64(array: np.ndarray) -> str:

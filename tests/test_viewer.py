@@ -86,6 +86,24 @@ def test_payload_decimates_large_mesh_deterministically():
     assert np.allclose(np.linalg.norm(positions, axis=1), 1.0, atol=0.1)
 
 
+def test_a_decimated_mesh_is_clean_so_decimating_its_copy_again_changes_nothing(monkeypatch):
+    from benchmarks import viewer
+
+    mesh = trimesh.creation.icosphere(subdivisions=4)  # 5120 faces
+    decimated = viewer.quadric_decimation
+
+    def with_a_duplicate(vertices, faces, max_faces):  # as pymeshlab's decimation now and then leaves one
+        v, f = decimated(vertices, faces, max_faces - 1)
+        return v, np.vstack([f, f[:1]])
+
+    monkeypatch.setattr(viewer, "quadric_decimation", with_a_duplicate)
+    small = decimate(mesh, 1000)
+    assert len(np.unique(np.sort(small.faces, axis=1), axis=0)) == len(small.faces)
+    again = decimate(small, 1000)
+    np.testing.assert_array_equal(again.faces, small.faces)
+    np.testing.assert_array_equal(again.vertices, small.vertices)
+
+
 def test_empty_payloads():
     for mesh in (None, trimesh.Trimesh(), trimesh.Trimesh(vertices=np.zeros((3, 3)),
                                                          faces=np.zeros((0, 3), int))):
