@@ -35,7 +35,7 @@ from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, S
                                    experiments, with_extra_methods)
 from benchmarks.experiments import display_name as name
 from benchmarks.metrics import METRICS
-from benchmarks.percat_study import read_study
+from benchmarks.percat_study import SHAPES, read_study
 from benchmarks.provenance import shown_path
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, group, per_category, ranks, stat, summarise
@@ -215,8 +215,8 @@ def percat_table(study: dict[str, dict[str, Any]]) -> Markup:
                             for m, t in r.get("fine_tunes", {}).items()]}
             for r in study.values()]
     note = ("Each fine-tune starts from the zoo's all-category completion entry of its model and follows the zoo's "
-            "fine-tune recipe of that model on 400 training shapes of the category; "
-            "`python -m benchmarks.percat_study train|score CATEGORY` reproduces a row.")
+            f"fine-tune recipe of that model on {SHAPES.train} training shapes of the category; "
+            "python -m benchmarks.percat_study train|score CATEGORY reproduces a row.")
     return tables().details(f"one model per category, as in the paper: measured on {len(rows)} "
                             f"categor{'y' if len(rows) == 1 else 'ies'}", sections().percat(rows) + tables().note(note))
 

@@ -114,7 +114,7 @@ def test_the_report_table_shows_each_category_with_its_gaps_and_budgets():
     record["fine_tunes"] = {"nkf": {"steps": 3000, "cpu_hours": 2.05, "convergence": {"converged": True}},
                             "conv_onet": {"steps": 1000, "cpu_hours": 0.63, "convergence": {"converged": False}}}
     html = str(percat_table({"airplane": record}))
-    assert "measured on 1 category" in html and "airplane (12)" in html
+    assert "measured on 1 category" in html and "airplane (12)" in html and f"{study.SHAPES.train} training shapes" in html
     assert f"{record['gap'][study.ALL]['value']:+.3f}" in html and f"{record['change']['value']:+.3f}" in html
     assert "3000 steps, 2.05 CPU h,\nconverged" in html and "1000 steps, 0.63 CPU h,\nnot converged" in html
     assert str(percat_table({})) == ""
