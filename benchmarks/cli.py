@@ -507,14 +507,9 @@ def add_zoo_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
-    import torch
-    from tqdm import tqdm
-
     from benchmarks import zoo
-    from benchmarks.methods import MODELS
     from nkf import parallel
     from nkf.device import resolve_device
-    from nkf.train import train
 
     known = zoo.zoo_jobs()
     if args.zoo_action == "list":
@@ -536,23 +531,16 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         if base is not None and zoo.checkpoint(base) is None:
             parser.error(f"{args.key!r} fine-tunes {base.key!r}, which is not in the zoo yet: train and publish it first")
         config = zoo.train_config(job, args.data, args.threads, plan=zoo.training_recipe(job))
-        # under torchrun, rank 0 builds what is missing and takes over a committed run while the others wait
-        ranks, _ = parallel.join(resolve_device(config.device))
-        if ranks.main:
-            summary = zoo.build_data(job, args.data)  # what is missing of it; nothing when it is whole
+
+        def prepare() -> None:  # what is missing of the dataset (nothing when it is whole), a committed run
+            summary = zoo.build_data(job, args.data)
             if summary.built:
                 print(f"{summary.out}: {summary.built} shapes built, {summary.existing} present")
             if zoo.take_over(args.key, run):
                 print(f"{run}: continuing the run in progress committed in {zoo.IN_PROGRESS / args.key}")
-        parallel.barrier(ranks)
-        torch.manual_seed(0)
-        model_config = zoo.model_config(job)
 
-        def progress(steps, total, start):
-            return tqdm(steps, total=total, initial=start, desc=args.key, unit="step", disable=args.no_progress)
-
-        final = train(MODELS[job.model].build(model_config), job.model, model_config, config, run,
-                      progress if ranks.main else None)
+        ranks = parallel.main_first(resolve_device(config.device), prepare)
+        final = zoo.fit(job, config, run, args.key, show=not args.no_progress)
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"nkf-bench: error: {exc}", file=sys.stderr)
         return 2

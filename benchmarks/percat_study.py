@@ -32,7 +32,7 @@ import torch
 from benchmarks import zoo
 from benchmarks.claims import Cell, Comparison, measure
 from benchmarks.experiments import Entry, ModelJob
-from benchmarks.methods import CHECKPOINTS, MODELS
+from benchmarks.methods import CHECKPOINTS
 from benchmarks.store import ResultRow
 from benchmarks.summary import MIN_SHAPES, bootstrap_interval, class_weights, stat, weighted_means
 from data_gen.dataset import SHAPENET_CATEGORIES, DatasetConfig, SplitCounts, build_dataset
@@ -102,33 +102,23 @@ def train(category: str, data: Path, runs: Path, threads: int = 1, progress: boo
           models: Sequence[str] = STUDIED) -> list[Path]:
     """Build the category's dataset (what is missing of it) and fine-tune each of ``models`` that has no
     finished run, in that order; under torchrun the ranks share each step.  Returns the run folders."""
-    from tqdm import tqdm
-
     from nkf import parallel
     from nkf.device import resolve_device
-    from nkf.train import train as train_model
 
     configs = {m: train_config(m, category, data, threads) for m in models}
-    ranks, _ = parallel.join(resolve_device(next(iter(configs.values())).device))
-    if ranks.main:
+
+    def prepare() -> None:
         built = build_dataset(dataset_folder(data, category), dataset_config(category)).check()
         if built.built:
             print(f"{built.out}: {built.built} shapes built, {built.existing} present")
-    parallel.barrier(ranks)
+
+    parallel.main_first(resolve_device(next(iter(configs.values())).device), prepare)
     folders = []
     for model, config in configs.items():
         run = run_folder(runs, model, category)
         folders.append(run)
-        if finished(run, config):
-            continue
-        job = completion_job(model)
-        torch.manual_seed(0)
-        model_config = zoo.model_config(job)
-
-        def bar(steps, total, start, desc=f"{model}-{category}"):
-            return tqdm(steps, total=total, initial=start, desc=desc, unit="step", disable=not progress)
-
-        train_model(MODELS[model].build(model_config), model, model_config, config, run, bar if ranks.main else None)
+        if not finished(run, config):
+            zoo.fit(completion_job(model), config, run, f"{model}-{category}", show=progress)
     return folders
 
 

@@ -43,8 +43,9 @@ from benchmarks.methods import CHECKPOINTS, MODELS
 from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import ROOM_CATEGORY, BuildSummary, build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, write_text_atomic
+from nkf import parallel
 from nkf.learned import config_from_dict, config_with_overrides
-from nkf.train import TIMING, TrainConfig, cpu_seconds, read_history
+from nkf.train import TIMING, TrainConfig, cpu_seconds, read_history, train
 
 ZOO = CHECKPOINTS / "zoo"
 # runs stopped before their last step, committed so that another machine continues them
@@ -112,7 +113,12 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {}
+RETRAINS: dict[str, Recipe] = {
+    # All-category completion: over 3000 steps NKF reached 0.591 and still gained +0.025 in its last quarter,
+    # while one fine-tune per category over the same 3000 steps drew level with Conv-OccNet (airplane 0.744,
+    # rifle 0.709; benchmarks.percat_study): the all-category run sees each category 1/13 as often.
+    "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=12000, val_every=500),
+}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
@@ -194,6 +200,21 @@ def train_config(job: ModelJob, data: Path, threads: int = 2, init: Path | None 
 
 def model_config(job: ModelJob) -> Any:
     return config_with_overrides(MODELS[job.model].config_type, dict(job.overrides))
+
+
+def fit(job: ModelJob, config: TrainConfig, run: Path, desc: str, show: bool = True) -> dict[str, Any]:
+    """Train ``job``'s model as ``config`` asks into ``run`` (resuming a killed run), seeded as every zoo run;
+    rank 0 shows a progress bar named ``desc`` unless ``show`` is off.  Returns the final checkpoint dict."""
+    from tqdm import tqdm
+
+    torch.manual_seed(0)
+    settings = model_config(job)
+
+    def bar(steps, total, start):
+        return tqdm(steps, total=total, initial=start, desc=desc, unit="step", disable=not show)
+
+    main = parallel.launched().main
+    return train(MODELS[job.model].build(settings), job.model, settings, config, run, bar if main else None)
 
 
 def command(key: str) -> str:

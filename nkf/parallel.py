@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import datetime as dt
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -64,6 +65,16 @@ def barrier(ranks: Ranks) -> None:
     """Wait until every rank is here (nothing with one rank)."""
     if ranks.size > 1:
         dist.barrier()
+
+
+def main_first(device: torch.device, prepare: Callable[[], None]) -> Ranks:
+    """Join the ranks (:func:`join`) and run ``prepare`` on rank 0 alone, e.g. to build what the run reads,
+    while the others wait for it; returns the ranks."""
+    ranks, _ = join(device)
+    if ranks.main:
+        prepare()
+    barrier(ranks)
+    return ranks
 
 
 def leave(ranks: Ranks) -> None:

@@ -13,7 +13,6 @@ from benchmarks.experiments import ABLATION, PRESETS, experiments, jobs
 from benchmarks.methods import MODELS
 from data_gen.dataset import PRESETS as DATA_PRESETS, ROOM_CATEGORY, SHAPENET_CATEGORIES, BuildSummary
 from nkf.backbone import BackboneConfig
-from nkf.train import train
 
 CHAIRS = "nkf,chair,noise=0,n=1000"
 SMALL = (("backbone.grid", 8), ("backbone.point_channels", 8), ("backbone.unet_channels", (8, 16)),
@@ -56,10 +55,9 @@ def tiny_zoo(tmp_path, monkeypatch, tiny_train_dataset):
 
 
 def _train(job, root, config):
-    torch.manual_seed(0)
-    model_config = zoo.model_config(job)
-    assert model_config.backbone == BackboneConfig(grid=8, point_channels=8, unet_channels=(8, 16), features=4, groups=2)
-    train(MODELS["nkf"].build(model_config), "nkf", model_config, config, root / "runs" / job.key)
+    assert zoo.model_config(job).backbone == BackboneConfig(grid=8, point_channels=8, unet_channels=(8, 16),
+                                                            features=4, groups=2)
+    zoo.fit(job, config, root / "runs" / job.key, job.key, show=False)
     return root / "runs" / job.key
 
 
@@ -301,6 +299,27 @@ def test_a_committed_run_in_progress_is_taken_over_once(tmp_path, monkeypatch):
     (run / "last.pt").write_bytes(b"newer")  # the local run moved on: never overwritten
     assert not zoo.take_over(CHAIRS, run) and (run / "last.pt").read_bytes() == b"newer"
     assert not zoo.take_over("nkf,all,noise=0,n=1000", tmp_path / "other")  # nothing committed for it
+
+
+def test_zoo_train_continues_a_committed_run_instead_of_starting_over(tiny_zoo, monkeypatch, capsys):
+    from benchmarks.cli import main
+
+    job, root = tiny_zoo
+    monkeypatch.setattr(zoo, "IN_PROGRESS", root / "zoo-runs")
+    monkeypatch.setattr(zoo, "build_data", lambda job, data: BuildSummary(Path(data) / zoo.DATASET))
+    done = _train(job, root, zoo.train_config(job, root / "data", threads=1))
+    (zoo.IN_PROGRESS / job.key).mkdir(parents=True)
+    for name in ("last.pt", "history.csv"):  # the run, committed at its last step
+        shutil.copyfile(done / name, zoo.IN_PROGRESS / job.key / name)
+    elsewhere = root / "elsewhere"
+    args = ["--no-progress", "zoo", "train", job.key, "--data", str(root / "data"), "--runs", str(elsewhere),
+            "--threads", "1"]
+    assert main(args) == 0
+    assert f"continuing the run in progress committed in {zoo.IN_PROGRESS / job.key}" in capsys.readouterr().out
+    run = elsewhere / job.key  # no step trained again: the same history and the same weights
+    assert (run / "history.csv").read_text() == (done / "history.csv").read_text()
+    assert (run / "model.pt").read_bytes() == (done / "model.pt").read_bytes()
+    assert main(args) == 0 and "continuing" not in capsys.readouterr().out  # taken over once
 
 
 def test_zoo_list_reads_a_committed_runs_last_step_and_last_validation(tmp_path, monkeypatch):
