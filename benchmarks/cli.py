@@ -530,10 +530,11 @@ def run_zoo(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
         base = zoo.parent(job)
         if base is not None and zoo.checkpoint(base) is None:
             parser.error(f"{args.key!r} fine-tunes {base.key!r}, which is not in the zoo yet: train and publish it first")
-        config = zoo.train_config(job, args.data, args.threads, plan=zoo.training_recipe(job))
+        plan = zoo.training_recipe(job)
+        config = zoo.train_config(job, args.data, args.threads, plan=plan)
 
         def prepare() -> None:  # what is missing of the dataset (nothing when it is whole), a committed run
-            summary = zoo.build_data(job, args.data)
+            summary = zoo.build_data(job, args.data, plan)
             if summary.built:
                 print(f"{summary.out}: {summary.built} shapes built, {summary.existing} present")
             if zoo.take_over(args.key, run):

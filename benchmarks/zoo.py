@@ -52,6 +52,7 @@ ZOO = CHECKPOINTS / "zoo"
 IN_PROGRESS = CHECKPOINTS / "zoo-runs"
 DATASET = "zoo"  # the datagen preset (data_gen.dataset.PRESETS) of a recipe that names no other
 DATASET_200 = "zoo-200"  # the same categories with twice the training shapes (OccNet trains there)
+DATASET_CHAIRS = "zoo-chairs"  # 1300 training chairs: the zoo's shape count, of one category
 ENTRY = "entry.json"
 
 
@@ -118,6 +119,10 @@ RETRAINS: dict[str, Recipe] = {
     # while one fine-tune per category over the same 3000 steps drew level with Conv-OccNet (airplane 0.744,
     # rifle 0.709; benchmarks.percat_study): the all-category run sees each category 1/13 as often.
     "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=12000, val_every=500),
+    # Table 6: the chairs-only NKF trained on the zoo's 100 chairs drops 0.151 on the other categories, and
+    # its drop grew as it trained (it specialises to them). Trained on 1300 chairs, as many shapes as the
+    # all-category model sees, and validated on 50, the same budget tells category variety from set size.
+    "nkf,chair,noise=0,n=1000": dataclasses.replace(RECIPES["nkf"], dataset=DATASET_CHAIRS, val_shapes=50),
 }
 
 
@@ -171,12 +176,14 @@ def dataset_of(job: ModelJob, data: Path, plan: Recipe | None = None) -> Path:
     return Path(data) / (f"{preset}-rooms-nowalls" if job.walls == "none" else preset)
 
 
-def build_data(job: ModelJob, data: Path) -> BuildSummary:
-    """Build (or finish) the zoo dataset ``job`` trains on under ``data``; what was built (``out``: its path).
+def build_data(job: ModelJob, data: Path, plan: Recipe | None = None) -> BuildSummary:
+    """Build (or finish) the zoo dataset ``job`` trains on under ``data`` (``plan``'s when given, e.g. its
+    retrain's, else its recipe's); what was built (``out``: its path).
 
     Raises RuntimeError if a shape failed to build.
     """
-    target, config = dataset_of(job, data), DATA_PRESETS[recipe(job).dataset]
+    plan = plan or recipe(job)
+    target, config = dataset_of(job, data, plan), DATA_PRESETS[plan.dataset]
     return build_dataset(target, wall_free_rooms(config) if job.walls == "none" else config).check()
 
 

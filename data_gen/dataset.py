@@ -97,6 +97,10 @@ PRESETS: dict[str, DatasetConfig] = {
     # twice the zoo's training objects, for models whose curves say data (its first 100 per category, its
     # validation and test shapes are the zoo's: a shape's bytes depend on its index, not on the counts)
     "zoo-200": DatasetConfig(categories=SHAPENET_CATEGORIES, objects=SplitCounts(200, 4, 10)),
+    # chairs alone, as many training shapes as the zoo has of all 13 categories together (the chairs-only
+    # model of Table 6), and 50 validation chairs; its first 100 training, 4 validation and its test chairs
+    # are the zoo's
+    "zoo-chairs": DatasetConfig(categories=("chair",), objects=SplitCounts(1300, 50, 10)),
 }
 
 

@@ -353,6 +353,17 @@ def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
     assert rooms == Path("d/zoo-rooms-nowalls") and bare.walls == "none" and bare.categories == ()
     assert (bare.rooms.train, bare.rooms.val, bare.rooms.test, bare.objects.train) == (48, zoo.ROOM_VAL_SHAPES, 0, 0)
     assert bare.identity() != full.identity()  # its rooms are other shapes, so it is another dataset
+    built.clear()
+    chairs = dataclasses.replace(zoo.recipe(jobs_[CHAIRS]), dataset=zoo.DATASET_CHAIRS)  # a retrain's plan
+    assert zoo.build_data(jobs_[CHAIRS], Path("d"), chairs).out == Path("d/zoo-chairs")
+    assert built == [(Path("d/zoo-chairs"), DATA_PRESETS["zoo-chairs"])]
+
+
+def test_the_chairs_set_holds_the_zoos_chairs_and_as_many_training_shapes_as_the_whole_zoo():
+    chairs, zoo_set = DATA_PRESETS[zoo.DATASET_CHAIRS], DATA_PRESETS[zoo.DATASET]
+    assert chairs.categories == ("chair",) and chairs.identity() == zoo_set.identity()  # the same shapes by index
+    assert chairs.objects.train == len(zoo_set.categories) * zoo_set.objects.train
+    assert chairs.objects.val >= 50 and chairs.objects.test == zoo_set.objects.test  # the quick test chairs
 
 
 def test_factor_study_table_compares_each_finished_variant_with_the_baseline():
