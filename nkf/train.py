@@ -387,6 +387,7 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
     cpu = float(cpu_hours(history[-1:], stored_threads)[0] * 3600) if history else 0.0
     steps = range(step, config.steps)
     iterator = progress(steps, config.steps, step) if progress else steps
+    shown = next((r["val_iou"] for r in reversed(history) if "val_iou" in r), float("nan"))  # the bar's last validation
     model.train()
     for step in iterator:
         start = time.perf_counter()
@@ -423,7 +424,8 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
                               "step": best_step, "val_iou": best_iou}, out / "best.pt")
         history.append(record)
         if hasattr(iterator, "set_postfix"):
-            iterator.set_postfix(loss=f"{parts['loss']:.3f}", val=f"{record.get('val_iou', float('nan')):.3f}")
+            shown = record.get("val_iou", shown)
+            iterator.set_postfix(loss=f"{parts['loss']:.3f}", val=f"{shown:.3f}")
         if ranks.main and ((step + 1) % config.checkpoint_every == 0 or step + 1 == config.steps):
             _save_atomic({"model": model.state_dict(), "optimiser": optimiser.state_dict(), "step": step + 1,
                           "history": history, "numpy_rng": json.dumps(rng.bit_generator.state),

@@ -59,9 +59,28 @@ def test_resume_continues_where_it_stopped(tmp_path, tiny_train_dataset):
     train(b, "nkf", b.config, TrainConfig(**{**config.__dict__, "steps": 3}), tmp_path / "twice")
     torch.manual_seed(1)  # a fresh process would start from other random weights
     c = NeuralKernelField(NKFConfig(backbone=SMALL))
-    train(c, "nkf", c.config, config, tmp_path / "twice")
+    bar = _Bar()
+    train(c, "nkf", c.config, config, tmp_path / "twice", bar)
     for (k, va), vc in zip(a.state_dict().items(), c.state_dict().values()):
         assert torch.allclose(va, vc, atol=1e-5), k
+    # the bar shows the last validation between validations, the one before the restart included
+    rows = np.genfromtxt(tmp_path / "twice" / "history.csv", delimiter=",", names=True)
+    assert (bar.start, bar.total) == (3, 6)
+    assert bar.shown == [f"{v:.3f}" for v in rows["val_iou"][[2, 2, 5]]]
+
+
+class _Bar:
+    """A progress bar that records the validation IoU it is given to show at each step."""
+
+    def __call__(self, steps, total, start):
+        self.steps, self.total, self.start, self.shown = steps, total, start, []
+        return self
+
+    def __iter__(self):
+        return iter(self.steps)
+
+    def set_postfix(self, loss, val):
+        self.shown.append(val)
 
 
 def test_uniform_fraction_sets_the_share_of_box_samples(tiny_train_dataset):
