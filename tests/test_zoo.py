@@ -306,7 +306,7 @@ def test_zoo_train_continues_a_committed_run_instead_of_starting_over(tiny_zoo, 
 
     job, root = tiny_zoo
     monkeypatch.setattr(zoo, "IN_PROGRESS", root / "zoo-runs")
-    monkeypatch.setattr(zoo, "build_data", lambda job, data: BuildSummary(Path(data) / zoo.DATASET))
+    monkeypatch.setattr(zoo, "build_data", lambda job, data, plan=None: BuildSummary(Path(data) / zoo.DATASET))
     done = _train(job, root, zoo.train_config(job, root / "data", threads=1))
     (zoo.IN_PROGRESS / job.key).mkdir(parents=True)
     for name in ("last.pt", "history.csv"):  # the run, committed at its last step
@@ -396,11 +396,14 @@ def test_the_noisiest_nkf_jobs_solve_with_their_lambda_and_fine_tune_the_noise_f
     assert weighted < table1 and nkf_job(0.0) == keys["nkf,all,noise=0,n=1000"]
 
 
-def test_zoo_list_names_the_dataset_each_job_trains_on():
+def test_zoo_list_names_the_dataset_each_job_trains_on(monkeypatch):
     # the all-category OccNet trains on zoo-200 (32 min to build), the wall-free scene models on their own rooms
     jobs_ = zoo.zoo_jobs()
     line = zoo.listing_line(jobs_["onet,all,noise=0,n=1000"], None)
     assert line.startswith("onet,all,noise=0,n=1000 ") and " shapes on zoo-200 " in line
     assert " from onet,all,noise=0,n=1000 on zoo-200 " in zoo.listing_line(jobs_["onet,all,noise=0.0025,n=1000"], None)
     assert " on zoo-rooms-nowalls " in zoo.listing_line(jobs_["nkf,room,noise=0,n=2000,walls=none"], None)
-    assert " on zoo " in zoo.listing_line(jobs_["nkf,chair,noise=0,n=1000"], None)
+    monkeypatch.delitem(zoo.RETRAINS, CHAIRS, raising=False)
+    assert " on zoo " in zoo.listing_line(jobs_[CHAIRS], None)
+    monkeypatch.setitem(zoo.RETRAINS, CHAIRS, dataclasses.replace(zoo.recipe(jobs_[CHAIRS]), dataset=zoo.DATASET_CHAIRS))
+    assert " on zoo-chairs " in zoo.listing_line(jobs_[CHAIRS], None)  # a retrain's, where zoo train builds it
