@@ -359,6 +359,8 @@ def train(model: nn.Module, model_name: str, model_config: Any, config: TrainCon
             stored = {**defaults, **m["train_config"]}  # fields added later take their defaults
             free = RESUMABLE_FIELDS if stored["schedule"] == "step" else set(RESUMABLE_FIELDS) - {"steps"}
             keep = {k: v for k, v in stored.items() if k not in free}
+            # the weights a fine-tune started from by their bytes, wherever this checkout put them
+            keep["init"] = m.get("init_sha256", keep["init"])
             return m["model"], m["model_config"], keep
 
         old_drop = state["meta"]["train_config"].get("lr_drop_at", 0)

@@ -1,3 +1,5 @@
+import shutil
+
 import numpy as np
 import pytest
 import torch
@@ -150,6 +152,17 @@ def test_init_starts_from_a_checkpoint_and_refuses_another_model(tmp_path, tiny_
     with pytest.raises(ValueError, match="holds a 'nkf' model"):
         train(OccNet(), "onet", None, config, tmp_path / "c")
     assert not (tmp_path / "c").exists()
+
+    # a run resumes with its starting weights elsewhere (another checkout), not with other weights
+    (tmp_path / "moved").mkdir()
+    shutil.copyfile(tmp_path / "a" / "model.pt", tmp_path / "moved" / "model.pt")
+    longer = {**config.__dict__, "steps": 4}
+    train(second, "nkf", second.config, TrainConfig(**{**longer, "init": str(tmp_path / "moved" / "model.pt")}),
+          tmp_path / "b")
+    assert torch.load(tmp_path / "b" / "last.pt", weights_only=True)["step"] == 4
+    with pytest.raises(ValueError, match="holds a run with other settings"):
+        train(second, "nkf", second.config, TrainConfig(**{**longer, "steps": 5, "init": str(tmp_path / "b" / "model.pt")}),
+              tmp_path / "b")
 
 
 def test_a_resumed_run_writes_the_same_model_file_as_an_uninterrupted_one(tmp_path, tiny_train_dataset):
