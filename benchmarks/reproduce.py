@@ -41,7 +41,7 @@ from data_gen.dataset import PRESETS as DATA_PRESETS
 from data_gen.dataset import build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
-from nkf.train import TrainConfig, cpu_seconds, train, train_seconds, write_spec
+from nkf.train import TrainConfig, cpu_seconds, train_seconds, write_spec
 
 Log = Callable[[str], None]
 
@@ -128,12 +128,10 @@ def train_job(job: ModelJob, config: TrainConfig, folder: Path, launcher: str = 
     launcher: a command prefix that runs a Python module, e.g. ``torchrun --nproc_per_node=4`` or
         ``srun -N2 torchrun --nnodes=2 ...``; it is given ``-m benchmarks.cli train --spec FOLDER/train.json``.
     """
-    model = model_config(job)
     if not launcher:
-        torch.manual_seed(0)
-        train(MODELS[job.model].build(model), job.model, model, config, folder)
+        zoo.fit(job, config, folder, job.key, show=False)
         return
-    spec = write_spec(folder, job.model, model, config)
+    spec = write_spec(folder, job.model, model_config(job), config)
     command = [*shlex.split(launcher), "-m", "benchmarks.cli", "train", "--spec", str(spec.resolve())]
     result = subprocess.run(command)
     if result.returncode != 0 or not (folder / "model.pt").is_file():
