@@ -113,12 +113,8 @@ FINETUNE: dict[str, Recipe] = {
 # Retrains under a changed recipe, by job key, while they run (over as many sessions as they need):
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
-# entry; fold its recipe into RECIPES / FINETUNE then, and drop it here (tests/test_zoo.py checks).
+# entry; fold its recipe into RECIPES / FINETUNE / PARTIAL_FINETUNE then, and drop it here (tests/test_zoo.py checks).
 RETRAINS: dict[str, Recipe] = {
-    # All-category completion: over 3000 steps NKF reached 0.591 and still gained +0.025 in its last quarter,
-    # while one fine-tune per category over the same 3000 steps drew level with Conv-OccNet (airplane 0.744,
-    # rifle 0.709; benchmarks.percat_study): the all-category run sees each category 1/13 as often.
-    "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=12000, val_every=500),
     # Table 6: the chairs-only NKF trained on the zoo's 100 chairs drops 0.151 on the other categories, and
     # its drop grew as it trained (it specialises to them). Trained on 1300 chairs, as many shapes as the
     # all-category model sees, and validated on 50, the same budget tells category variety from set size.
@@ -142,10 +138,16 @@ def parent(job: ModelJob) -> ModelJob | None:
 # a scene model validates on 50 rooms, as an object model on 52 shapes (the zoo dataset builds 50)
 ROOM_VAL_SHAPES = 50
 
-# Completion is the harder change of inputs: NKF's 400-step fine-tune on partial clouds was still
-# gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494), and at 1500 steps both completion
-# fine-tunes still were (NKF +0.018, Conv-OccNet +0.013), so partial jobs fine-tune for 3000 steps.
-PARTIAL_FINETUNE_STEPS = 3000
+# Completion is the harder change of inputs, so partial jobs fine-tune for longer, by model. NKF's 400-step
+# fine-tune on partial clouds was still gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494),
+# and at 1500 steps both were (NKF +0.018, Conv-OccNet +0.013). Conv-OccNet converged over 3000 steps;
+# NKF reached 0.591 there, still gaining +0.025, while one NKF fine-tune per category over the same 3000
+# steps drew level with Conv-OccNet (airplane 0.744, rifle 0.709; benchmarks.percat_study): the
+# all-category run sees each category 1/13 as often, so NKF's runs for 12000.
+PARTIAL_FINETUNE: dict[str, Recipe] = {
+    "conv_onet": dataclasses.replace(FINETUNE["conv_onet"], steps=3000, val_every=250),
+    "nkf": dataclasses.replace(FINETUNE["nkf"], steps=12000, val_every=500),
+}
 
 
 def recipe(job: ModelJob) -> Recipe:
@@ -158,10 +160,7 @@ def recipe(job: ModelJob) -> Recipe:
         elif job.categories and plan.subset_dataset:  # on some of the object categories
             plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
         return plan
-    plan = FINETUNE[job.model]
-    if job.partial:
-        plan = dataclasses.replace(plan, steps=PARTIAL_FINETUNE_STEPS, val_every=250)
-    return plan
+    return PARTIAL_FINETUNE[job.model] if job.partial else FINETUNE[job.model]
 
 
 def training_recipe(job: ModelJob) -> Recipe:

@@ -32,7 +32,7 @@ def test_the_zoo_holds_every_table_model_but_the_ablation_and_the_baselines_per_
         base = zoo.parent(job)  # fine-tunes start from a zoo job on the same categories, never another's
         assert base is None or (base.key in keys and base.categories == job.categories and not zoo.parent(base))
         assert (config.init != "") == (base is not None)
-        assert base is None or config.steps == (zoo.PARTIAL_FINETUNE_STEPS if job.partial else zoo.FINETUNE[job.model].steps)
+        assert base is None or config.steps == (zoo.PARTIAL_FINETUNE if job.partial else zoo.FINETUNE)[job.model].steps
         assert config.schedule == "cosine" and config.ema > 0 and config.batch_shapes > 1
         built = DATA_PRESETS[zoo.recipe(job).dataset]
         rooms = job.categories == (ROOM_CATEGORY,)
@@ -122,6 +122,14 @@ def test_every_retrain_is_of_a_zoo_job_and_is_folded_into_the_recipes_once_publi
         assert plan != zoo.recipe(job)
         path = zoo.entry_path(key)  # a published retrain must become the job's recipe (and leave RETRAINS)
         assert not path.is_file() or not zoo.matches(path, job, recipe_only=True, plan=plan), key
+
+
+def test_every_published_entry_is_current_under_its_jobs_recipe():
+    # a recipe edit that moves a published model off its recipe (say, one model's partial budget changed
+    # for another's) would drop that model from reproduce without a word
+    published = zoo.entries()
+    stale = [key for key, job in zoo.zoo_jobs().items() if key in published and zoo.checkpoint(job) is None]
+    assert published and not stale
 
 
 def test_a_recipe_naming_another_dataset_trains_there_and_stales_entries_of_the_zoo_one(tiny_zoo, monkeypatch):
