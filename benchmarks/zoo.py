@@ -114,12 +114,7 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE / PARTIAL_FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {
-    # Table 6: the chairs-only NKF trained on the zoo's 100 chairs drops 0.151 on the other categories, and
-    # its drop grew as it trained (it specialises to them). Trained on 1300 chairs, as many shapes as the
-    # all-category model sees, and validated on 50, the same budget tells category variety from set size.
-    "nkf,chair,noise=0,n=1000": dataclasses.replace(RECIPES["nkf"], dataset=DATASET_CHAIRS, val_shapes=50),
-}
+RETRAINS: dict[str, Recipe] = {}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
@@ -137,6 +132,13 @@ def parent(job: ModelJob) -> ModelJob | None:
 
 # a scene model validates on 50 rooms, as an object model on 52 shapes (the zoo dataset builds 50)
 ROOM_VAL_SHAPES = 50
+
+# Table 6: a from-scratch job on one object category trains on that category's own dataset, as many
+# training shapes as the all-category zoo holds, and validates on 50 of them. Trained on the zoo's 100
+# chairs (validated on 4) the chairs-only NKF dropped 0.151 on the other categories, and its drop grew as
+# it trained (it specialised to them); with the same budget on 1300 chairs only the categories differ.
+CATEGORY_DATASETS = {"chair": DATASET_CHAIRS}
+CATEGORY_VAL_SHAPES = 50
 
 # Completion is the harder change of inputs, so partial jobs fine-tune for longer, by model. NKF's 400-step
 # fine-tune on partial clouds was still gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494),
@@ -157,6 +159,9 @@ def recipe(job: ModelJob) -> Recipe:
         scene = job.categories == (ROOM_CATEGORY,)
         if scene:
             plan = dataclasses.replace(plan, val_shapes=ROOM_VAL_SHAPES)
+        elif len(job.categories) == 1 and job.categories[0] in CATEGORY_DATASETS:
+            plan = dataclasses.replace(plan, dataset=CATEGORY_DATASETS[job.categories[0]],
+                                       val_shapes=CATEGORY_VAL_SHAPES)
         elif job.categories and plan.subset_dataset:  # on some of the object categories
             plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
         return plan

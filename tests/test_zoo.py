@@ -37,15 +37,17 @@ def test_the_zoo_holds_every_table_model_but_the_ablation_and_the_baselines_per_
         built = DATA_PRESETS[zoo.recipe(job).dataset]
         rooms = job.categories == (ROOM_CATEGORY,)
         assert config.val_shapes <= (built.rooms.val if rooms else built.objects.val)  # the dataset holds them
-        if rooms or not job.categories:  # subset jobs validate on their own categories' shapes only
-            assert config.val_shapes * (1 if rooms else len(SHAPENET_CATEGORIES)) >= 50
+        if len(job.categories) <= 1:  # jobs on several categories validate on their own categories' zoo shapes only
+            assert config.val_shapes * (1 if job.categories else len(SHAPENET_CATEGORIES)) >= 50
         assert config.l1_weight == MODELS[job.model].l1_weight
 
 
 @pytest.fixture
 def tiny_zoo(tmp_path, monkeypatch, tiny_train_dataset):
-    """The zoo in tmp_path, with a 3-step NKF recipe and the tiny chair dataset as its data."""
+    """The zoo in tmp_path, with a 3-step NKF recipe and the tiny chair dataset as its data (the chairs job
+    trains there, as the zoo's other jobs: no category has a dataset of its own)."""
     monkeypatch.setattr(zoo, "ZOO", tmp_path / "zoo")
+    monkeypatch.setattr(zoo, "CATEGORY_DATASETS", {})
     monkeypatch.setitem(zoo.RECIPES, "nkf", zoo.Recipe(steps=3, batch_shapes=2, lr=1e-3, warmup=1, ema=0.5, val_every=3))
     job = dataclasses.replace(zoo.zoo_jobs()[CHAIRS], overrides=SMALL)
     monkeypatch.setattr(zoo, "zoo_jobs", lambda: {job.key: job})
@@ -164,7 +166,7 @@ def test_a_recipes_subset_dataset_is_where_its_jobs_on_some_object_categories_tr
                                                                  subset_dataset="zoo"))
     where = {key: zoo.dataset_of(jobs_[key], Path("d")) for key in
              (f"nkf,{six}", f"nkf,{every}", CHAIRS, "nkf,room,noise=0,n=2000,walls=none", "nkf,all,noise=0.0025,n=1000")}
-    assert where == {f"nkf,{six}": Path("d/zoo"), f"nkf,{every}": Path("d/zoo-200"), CHAIRS: Path("d/zoo"),
+    assert where == {f"nkf,{six}": Path("d/zoo"), f"nkf,{every}": Path("d/zoo-200"), CHAIRS: Path("d/zoo-chairs"),
                      "nkf,room,noise=0,n=2000,walls=none": Path("d/zoo-200-rooms-nowalls"),  # scenes are not a subset
                      "nkf,all,noise=0.0025,n=1000": Path("d/zoo")}  # a fine-tune keeps the fine-tune recipe's
     # OccNet: all categories on the larger set, the 6-category job on the zoo's, whose committed entry it matches
@@ -362,9 +364,10 @@ def test_zoo_train_builds_the_dataset_its_job_needs(monkeypatch):
     assert (bare.rooms.train, bare.rooms.val, bare.rooms.test, bare.objects.train) == (48, zoo.ROOM_VAL_SHAPES, 0, 0)
     assert bare.identity() != full.identity()  # its rooms are other shapes, so it is another dataset
     built.clear()
-    chairs = dataclasses.replace(zoo.recipe(jobs_[CHAIRS]), dataset=zoo.DATASET_CHAIRS)  # a retrain's plan
-    assert zoo.build_data(jobs_[CHAIRS], Path("d"), chairs).out == Path("d/zoo-chairs")
-    assert built == [(Path("d/zoo-chairs"), DATA_PRESETS["zoo-chairs"])]
+    assert zoo.build_data(jobs_[CHAIRS], Path("d")).out == Path("d/zoo-chairs")  # a category's own set
+    on_zoo = dataclasses.replace(zoo.recipe(jobs_[CHAIRS]), dataset=zoo.DATASET)  # a plan names another
+    assert zoo.build_data(jobs_[CHAIRS], Path("d"), on_zoo).out == Path("d/zoo")
+    assert built == [(Path("d/zoo-chairs"), DATA_PRESETS["zoo-chairs"]), (Path("d/zoo"), DATA_PRESETS["zoo"])]
 
 
 def test_the_chairs_set_holds_the_zoos_chairs_and_as_many_training_shapes_as_the_whole_zoo():
@@ -411,7 +414,6 @@ def test_zoo_list_names_the_dataset_each_job_trains_on(monkeypatch):
     assert line.startswith("onet,all,noise=0,n=1000 ") and " shapes on zoo-200 " in line
     assert " from onet,all,noise=0,n=1000 on zoo-200 " in zoo.listing_line(jobs_["onet,all,noise=0.0025,n=1000"], None)
     assert " on zoo-rooms-nowalls " in zoo.listing_line(jobs_["nkf,room,noise=0,n=2000,walls=none"], None)
-    monkeypatch.delitem(zoo.RETRAINS, CHAIRS, raising=False)
-    assert " on zoo " in zoo.listing_line(jobs_[CHAIRS], None)
-    monkeypatch.setitem(zoo.RETRAINS, CHAIRS, dataclasses.replace(zoo.recipe(jobs_[CHAIRS]), dataset=zoo.DATASET_CHAIRS))
-    assert " on zoo-chairs " in zoo.listing_line(jobs_[CHAIRS], None)  # a retrain's, where zoo train builds it
+    assert " on zoo-chairs " in zoo.listing_line(jobs_[CHAIRS], None)  # the chairs-only job's own set
+    monkeypatch.setitem(zoo.RETRAINS, CHAIRS, dataclasses.replace(zoo.recipe(jobs_[CHAIRS]), dataset=zoo.DATASET))
+    assert " on zoo " in zoo.listing_line(jobs_[CHAIRS], None)  # a retrain's, where zoo train builds it
