@@ -136,7 +136,8 @@ ROOM_VAL_SHAPES = 50
 # Table 6: a from-scratch job on one object category trains on that category's own dataset, as many
 # training shapes as the all-category zoo holds, and validates on 50 of them. Trained on the zoo's 100
 # chairs (validated on 4) the chairs-only NKF dropped 0.151 on the other categories, and its drop grew as
-# it trained (it specialised to them); with the same budget on 1300 chairs only the categories differ.
+# it trained (it specialised to them). With the same budget on 1300 chairs only the categories differ: it
+# still drops 0.157, so the drop is not the set's size.
 CATEGORY_DATASETS = {"chair": DATASET_CHAIRS}
 CATEGORY_VAL_SHAPES = 50
 
