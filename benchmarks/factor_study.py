@@ -1,22 +1,23 @@
 """One factor at a time, at a fixed CPU budget: what moves a model's validation IoU?
 
-    python -m benchmarks.factor_study [--model nkf|onet] --hours 0.5 [--only grid48,width32] [--data data]
+    python -m benchmarks.factor_study [--model nkf|onet|nkf_partial] --hours 0.5 [--only grid48,width32] [--data data]
 
-Each variant changes one thing of the zoo's recipe for the model's all-category job
+Each variant changes one thing of the zoo's recipe for one of the model's all-category jobs
 (benchmarks.zoo; for OccNet, the recipe the zoo had before this study).  For NKF: the grid
 (32^3 -> 48^3), the feature width (16 -> 32), the U-Net depth (3 -> 4 levels), the supervision
 points per shape (4000 -> 8000) or the shapes per step (4 -> 8).  For OccNet, whose zoo run was
 still rising at its end: the peak step size (5e-4 -> 1e-3 or 2e-3), the supervision points per
 shape (2048 -> 1024) or the shapes per step (32 -> 8 or 4); then, as combinations, 4 shapes a
-step at the larger step sizes.  Every run
+step at the larger step sizes.  For NKF's completion fine-tune (``nkf_partial``, from the
+noise-free zoo weights on partial clouds): the peak step size (3e-4 -> 1e-3).  Every run
 gets the same CPU hours: the script times a few steps of each variant first, then sets its step
 count to fill the budget, so a costlier variant takes fewer steps; the schedule (warm-up 10 %,
 cosine, EMA) scales with it.
 The plan (steps per variant) and each finished variant's result (validation IoU, its curve, CPU
 hours, convergence) go to the model's study file (``checkpoints/factor_study.json`` for NKF,
-``checkpoints/factor_study_<model>.json`` otherwise), which is committed: a rerun, on this
+``checkpoints/factor_study_<study>.json`` otherwise), which is committed: a rerun, on this
 machine or another, trains only the variants without a result, resuming those whose run folder
-(``runs/study/<model>/<variant>``) is there.  Several processes may share one study file, each
+(``runs/study/<study>/<variant>``) is there.  Several processes may share one study file, each
 with its own ``--only`` variants (e.g. one per core with ``--threads 1``): each writes only its
 variants, under a lock.  A process keeps its variants' training shapes in memory (about 3.5 GB for
 the zoo's 1300, float16 as stored), and one that runs several variants in turn may hold two sets:
@@ -99,6 +100,12 @@ STUDIES: dict[str, Study] = {
         # the two levers that moved OccNet, together
         {"shapes4+lr1e-3": ("shapes4", "lr1e-3"), "shapes4+lr2e-3": ("shapes4", "lr2e-3")},
         recipe=zoo.ONET_BEFORE_STUDY),
+    # NKF's completion fine-tune (Table 2) kept gaining over 12000 steps at the fine-tune step size: would
+    # the from-scratch step size adapt it to partial clouds faster?
+    "nkf_partial": Study("nkf,all,noise=0,partial,n=1000", {
+        "baseline": ({}, {}),
+        "lr1e-3": ({}, {"lr": 1e-3}),
+    }, CHECKPOINTS / "factor_study_nkf_partial.json"),
 }
 
 
@@ -217,7 +224,7 @@ def update_study(path: Path, hours: float, threads: int, name: str, fields: dict
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--model", choices=sorted(STUDIES), default="nkf", help="whose recipe to vary")
+    parser.add_argument("--model", choices=sorted(STUDIES), default="nkf", help="the study: whose recipe to vary")
     parser.add_argument("--hours", type=float, default=0.5, help="CPU hours per variant (threads x wall time)")
     parser.add_argument("--only", help="comma-separated variants (default: all)")
     parser.add_argument("--data", type=Path, default=Path("data"), help="where data/zoo is")

@@ -228,15 +228,18 @@ def _fields(config, prefix=""):
     return out
 
 
-@pytest.mark.parametrize("model", ["nkf", "onet"])
-def test_each_study_variant_changes_one_factor_of_the_zoo_recipe(model):
+@pytest.mark.parametrize("key", ["nkf", "onet", "nkf_partial"])
+def test_each_study_variant_changes_one_factor_of_the_zoo_recipe(key):
     from benchmarks import factor_study
 
-    study = factor_study.STUDIES[model]
-    assert study.model == model and study.job in zoo.zoo_jobs()
+    study = factor_study.STUDIES[key]
+    assert study.model == key.split("_")[0] and study.job in zoo.zoo_jobs()
     base_model, base_train = factor_study.variant_configs(study, "baseline", "data", 2, 400)
     assert base_train.steps == 400 and base_train.warmup == 40 and base_train.schedule == "cosine"
-    studied = study.recipe or zoo.RECIPES[model]
+    job = zoo.zoo_jobs()[study.job]
+    studied = study.recipe or zoo.recipe(job)
+    # a fine-tune's variants start from its parent's zoo weights, as the zoo's run does
+    assert base_train.init == ("" if zoo.parent(job) is None else str(zoo.entry_path(zoo.parent(job).key)))
     assert base_train.lr == studied.lr and base_train.batch_shapes == studied.batch_shapes
     assert Path(base_train.dataset).name == studied.dataset  # the studied recipe's data, not today's recipe's
     base = {**_fields(base_model, "model."), **_fields(base_train)}
