@@ -9,7 +9,8 @@ points per shape (4000 -> 8000) or the shapes per step (4 -> 8).  For OccNet, wh
 still rising at its end: the peak step size (5e-4 -> 1e-3 or 2e-3), the supervision points per
 shape (2048 -> 1024) or the shapes per step (32 -> 8 or 4); then, as combinations, 4 shapes a
 step at the larger step sizes.  For NKF's completion fine-tune (``nkf_partial``, from the
-noise-free zoo weights on partial clouds): the peak step size (3e-4 -> 1e-3).  Every run
+noise-free zoo weights on partial clouds): the peak step size (3e-4 -> 1e-3 or 1e-4) or the shapes
+per step (4 -> 8).  Every run
 gets the same CPU hours: the script times a few steps of each variant first, then sets its step
 count to fill the budget, so a costlier variant takes fewer steps; the schedule (warm-up 10 %,
 cosine, EMA) scales with it.
@@ -100,11 +101,13 @@ STUDIES: dict[str, Study] = {
         # the two levers that moved OccNet, together
         {"shapes4+lr1e-3": ("shapes4", "lr1e-3"), "shapes4+lr2e-3": ("shapes4", "lr2e-3")},
         recipe=zoo.ONET_BEFORE_STUDY),
-    # NKF's completion fine-tune (Table 2) kept gaining over 12000 steps at the fine-tune step size: would
-    # the from-scratch step size adapt it to partial clouds faster?
+    # NKF's completion fine-tune (Table 2) kept gaining over 12000 steps, its validation IoU noisy
+    # (+/-0.02 between validations): does another step size, or a less noisy gradient, adapt it faster?
     "nkf_partial": Study("nkf,all,noise=0,partial,n=1000", {
         "baseline": ({}, {}),
         "lr1e-3": ({}, {"lr": 1e-3}),
+        "lr1e-4": ({}, {"lr": 1e-4}),
+        "shapes8": ({}, {"batch_shapes": 8}),
     }, CHECKPOINTS / "factor_study_nkf_partial.json"),
 }
 

@@ -114,7 +114,12 @@ FINETUNE: dict[str, Recipe] = {
 # `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
 # the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
 # entry; fold its recipe into RECIPES / FINETUNE / PARTIAL_FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {}
+RETRAINS: dict[str, Recipe] = {
+    # NKF's completion fine-tune gained +0.016 in the last quarter of its 12000 steps; at a fixed budget
+    # neither another step size nor more shapes per step beat its recipe (factor_study nkf_partial), so
+    # the same recipe over twice the steps
+    "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=24000, val_every=1000),
+}
 
 
 def zoo_jobs() -> dict[str, ModelJob]:
