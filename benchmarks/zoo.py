@@ -110,18 +110,6 @@ FINETUNE: dict[str, Recipe] = {
 }
 
 
-# Retrains under a changed recipe, by job key, while they run (over as many sessions as they need):
-# `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
-# the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
-# entry; fold its recipe into RECIPES / FINETUNE / PARTIAL_FINETUNE then, and drop it here (tests/test_zoo.py checks).
-RETRAINS: dict[str, Recipe] = {
-    # NKF's completion fine-tune gained +0.016 in the last quarter of its 12000 steps; at a fixed budget
-    # neither another step size nor more shapes per step beat its recipe (factor_study nkf_partial), so
-    # the same recipe over twice the steps
-    "nkf,all,noise=0,partial,n=1000": dataclasses.replace(FINETUNE["nkf"], steps=24000, val_every=1000),
-}
-
-
 def zoo_jobs() -> dict[str, ModelJob]:
     """Every job of the zoo by key: what the quick experiments train, less the ablation and the baselines'
     per-density models (NKF's are in: Fig. 9's claim compares them with NKF-1k, so both must converge)."""
@@ -155,6 +143,18 @@ CATEGORY_VAL_SHAPES = 50
 PARTIAL_FINETUNE: dict[str, Recipe] = {
     "conv_onet": dataclasses.replace(FINETUNE["conv_onet"], steps=3000, val_every=250),
     "nkf": dataclasses.replace(FINETUNE["nkf"], steps=12000, val_every=500),
+}
+
+
+# Retrains under a changed recipe, by job key, while they run (over as many sessions as they need):
+# `zoo train KEY` follows this recipe and `zoo publish KEY` takes its run, while the entry published under
+# the job's current recipe (:func:`recipe`) keeps serving reproduce. Publishing the retrain replaces that
+# entry; fold its recipe into RECIPES / FINETUNE / PARTIAL_FINETUNE then, and drop it here (tests/test_zoo.py checks).
+RETRAINS: dict[str, Recipe] = {
+    # NKF's completion fine-tune gained +0.016 in the last quarter of its 12000 steps; at a fixed budget
+    # neither another step size nor more shapes per step beat its recipe (factor_study nkf_partial), so
+    # the same recipe over twice the steps
+    "nkf,all,noise=0,partial,n=1000": dataclasses.replace(PARTIAL_FINETUNE["nkf"], steps=24000, val_every=1000),
 }
 
 
