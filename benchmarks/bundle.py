@@ -6,10 +6,11 @@
 - ``plan.json`` and ``compute.jsonl`` of RESULTS, as they are;
 - ``pictured/``: the meshes the page's figures draw (reconstructions and ground truth), decimated as drawn,
   and ``meshes.json``, which maps the path a row (or its dataset) names to its copy there;
-- ``datasets.json``: the settings (``dataset.json``) of each dataset the rows name, for the page's footer.
+- ``datasets.json``: the settings (``dataset.json``) of each dataset the rows name, for the page's footer;
+- ``curves.json``: the validations of each training history that plan.json names, for the convergence figure.
 
 So OUT is a results folder itself: ``nkf-bench report OUT -o DIR`` rebuilds the same page on a machine that
-has neither the datasets nor the meshes, and ``reproduce`` into a copy of OUT computes only the rows it does
+has neither the datasets, the meshes nor the training histories (nor the checkout at the same path), and ``reproduce`` into a copy of OUT computes only the rows it does
 not hold.  ``docs/leaderboard`` is one.
 """
 
@@ -31,6 +32,7 @@ from data_gen.native import NativeCrash
 
 INDEX = "meshes.json"
 DATASETS = "datasets.json"
+CURVES = "curves.json"
 PICTURED = "pictured"
 CARRIED = ("plan.json", "compute.jsonl")  # what the report reads beside the store
 
@@ -59,18 +61,32 @@ def read_datasets(folder: Path) -> dict[str, dict]:
     return settings
 
 
+def read_curves(folder: Path) -> dict[str, list[dict[str, str]]]:
+    """The validations the bundle at ``folder`` keeps: history.csv path plan.json names -> its validated rows.
+
+    Each row holds ``step``, ``val_iou`` and the time columns of ``history.csv`` (``seconds``, ``cpu_seconds``), as
+    written. {} when it keeps none; ValueError naming the file when ``curves.json`` is not such a map.
+    """
+    path = Path(folder) / CURVES
+    curves = read_json(path, {})
+    if not isinstance(curves, dict) or not all(
+            isinstance(v, list) and all(isinstance(r, dict) and "val_iou" in r for r in v) for v in curves.values()):
+        raise ValueError(f"{path}: not a map of validation curves written by `nkf-bench report --bundle`")
+    return curves
+
+
 def copy_name(named: str) -> str:
     """Where a bundle keeps its copy of the mesh a row names at ``named`` (relative to the bundle)."""
     return f"{PICTURED}/{hashlib.sha256(named.encode()).hexdigest()[:16]}.ply"
 
 
-def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], datasets: dict[str, dict], source: Path,
-                 out: Path, max_faces: int) -> None:
+def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], datasets: dict[str, dict],
+                 curves: dict[str, list[dict[str, str]]], source: Path, out: Path, max_faces: int) -> None:
     """Make ``out`` the bundle of a page built from the results folder ``source``.
 
     rows: the rows the page shows; drawn: every mesh its figures drew, the path named -> the file read;
     datasets: the settings of the datasets the page read (dataset folder -> its dataset.json), kept for the
-    ones the rows name;
+    ones the rows name; curves: the validated rows of each training history the page drew (history path -> rows);
     max_faces: the faces a figure draws at most (copies are decimated to it: what the page shows).
     ``out`` may be ``source``: every mesh is read before any file of ``out`` is replaced.
     """
@@ -93,6 +109,7 @@ def write_bundle(rows: Sequence[ResultRow], drawn: dict[str, Path], datasets: di
     named = {r.dataset for r in rows}
     write_text_atomic(out / DATASETS, json.dumps({d: v for d, v in datasets.items() if d in named},
                                                  indent=1, sort_keys=True) + "\n", mode=0o644)
+    write_text_atomic(out / CURVES, json.dumps(curves, indent=1, sort_keys=True) + "\n", mode=0o644)
     with atomic_path(out / "results.sqlite", mode=0o644) as tmp:
         with ResultStore(tmp) as store:
             for row in rows:

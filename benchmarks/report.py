@@ -29,7 +29,7 @@ import trimesh
 
 from benchmarks import paper_numbers as paper
 from benchmarks.browser import error_hook_script
-from benchmarks.bundle import read_datasets, read_index, write_bundle
+from benchmarks.bundle import read_curves, read_datasets, read_index, write_bundle
 from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
 from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, Setting,
                                    experiments, with_extra_methods)
@@ -66,6 +66,7 @@ class Page:
     copies: dict[str, Path] = field(default_factory=dict)  # a bundle's copies of the meshes rows name (benchmarks.bundle)
     drawn: dict[str, Path] = field(default_factory=dict)  # every mesh a figure drew: the path named -> the file read
     datasets: dict[str, dict] = field(default_factory=dict)  # dataset folder -> its dataset.json (else the bundle's copy)
+    curves: dict[str, list[dict[str, str]]] = field(default_factory=dict)  # history.csv -> its validations (else the bundle's)
 
 
 def tables():
@@ -461,7 +462,19 @@ def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) ->
     return _svg(fig)
 
 
-def section_models(plan: dict[str, Any]) -> Markup:
+def _validations(history: str, page: Page) -> list[dict[str, str]]:
+    """The rows of the training history at ``history`` that hold a validation IoU, else the bundle's copy of them."""
+    try:
+        rows = read_history(Path(history))
+    except (OSError, ValueError):
+        return page.curves.get(history, [])
+    kept = ("step", "seconds", "cpu_seconds", "val_iou")
+    page.curves[history] = [{k: r[k] for k in kept if r.get(k) not in (None, "")}
+                            for r in rows if r.get("val_iou") not in (None, "", "nan")]
+    return page.curves[history]
+
+
+def section_models(plan: dict[str, Any], page: Page) -> Markup:
     """Every model the run used: where it came from, its budget, validation IoU, convergence, and the curves."""
     jobs = plan.get("jobs", {})
     if not jobs:
@@ -475,8 +488,8 @@ def section_models(plan: dict[str, Any]) -> Markup:
                      "hours": None if cpu is None else cpu / 3600, "val_iou": entry.get("val_iou"),
                      "converged": {True: "yes", False: "no"}.get(entry.get("converged"), "unknown")})
         history = entry.get("history")
-        if history and Path(history).is_file():
-            validated = [r for r in read_history(Path(history)) if r.get("val_iou") not in (None, "", "nan")]
+        if history:
+            validated = _validations(history, page)
             points = list(zip(cpu_hours(validated, threads).tolist(), (float(r["val_iou"]) for r in validated)))
             if points:
                 histories[job] = (points, entry.get("converged") is True)
@@ -669,7 +682,7 @@ def build_report(results: Path, out: Path, bundle: bool = False) -> Path:
         raise ValueError(f"{db}: holds no result rows")
     plan = read_plan(db.parent / "plan.json")
     groups = group(rows)
-    page = Page([], [], copies=read_index(db.parent), datasets=read_datasets(db.parent))
+    page = Page([], [], copies=read_index(db.parent), datasets=read_datasets(db.parent), curves=read_curves(db.parent))
     compute_path = db.parent / "compute.jsonl"
     if compute_path.is_file():
         page.compute = _compute_lines(compute_path)
@@ -684,7 +697,7 @@ def build_report(results: Path, out: Path, bundle: bool = False) -> Path:
         add(exp.name, title, section(exp, groups, page))
         if exp.name == "table6":  # Table 7 reads Tables 1 and 4's rows; it sits in the paper's order
             add("table7", TABLE7, section_table7(timing_sources(exps), groups, page))
-    add("models", "Models: budgets and convergence", section_models(plan))
+    add("models", "Models: budgets and convergence", section_models(plan, page))
     defined = {s.experiment for exp in exps for s in exp.settings}
     for key in sorted(k for k in groups if k not in defined):  # rows of `nkf-bench run`: a generic section each
         exp, labels = groups[key], sorted(groups[key])
@@ -698,6 +711,8 @@ def build_report(results: Path, out: Path, bundle: bool = False) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if bundle:
-        write_bundle(rows, page.drawn, page.datasets, db.parent, out, VIEW_FACES)
+        named = {entry.get("history") for entry in plan.get("jobs", {}).values()}
+        write_bundle(rows, page.drawn, page.datasets, {h: v for h, v in page.curves.items() if h in named},
+                     db.parent, out, VIEW_FACES)
     write_text_atomic(out / "index.html", doc + "\n", mode=0o644)  # a page to publish: readable whatever the umask
     return out / "index.html"

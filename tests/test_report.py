@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from benchmarks.bundle import DATASETS, INDEX, PICTURED, read_index
+from benchmarks.bundle import CURVES, DATASETS, INDEX, PICTURED, read_curves, read_index
 from benchmarks.metrics import EMPTY
 from benchmarks.provenance import ROOT, shown_path
 from benchmarks.report import Page, build_report, viewers
@@ -184,6 +184,17 @@ def test_models_section_labels_sources_budgets_and_plots_validation_against_cpu_
     assert "model zoo" in models and "Table 5 ablation, equal shorter budget" in models
     assert "2000 x 4" in models and "<td>3.00</td>" in models  # 5400 s on 2 threads
     assert models.count("<svg") == 1 and "CPU hours" in models
+    # a bundle keeps the curve: rebuilt where the history (or the checkout's path) is gone, the figure stays
+    build_report(tmp_path, tmp_path / "bundle", bundle=True)
+    assert read_curves(tmp_path / "bundle") == {str(history): [{"step": "1", "seconds": "1800", "val_iou": "0.80"},
+                                                               {"step": "3", "seconds": "5400", "val_iou": "0.90"}]}
+    history.unlink()
+    again = build_report(tmp_path / "bundle", tmp_path / "again").read_text()
+    assert again[again.index("<section id='models'>"):].startswith(models)
+    assert build_report(tmp_path, tmp_path / "plain").read_text().count("<svg") == 0  # no history, no bundle: none
+    (tmp_path / "bundle" / CURVES).write_text('{"h": [1, 2]}')
+    with pytest.raises(ValueError, match="curves.json: not a map of validation curves"):
+        build_report(tmp_path / "bundle", tmp_path / "broken")
 
 
 def test_an_outside_method_gets_its_column_and_its_provenance(tmp_path):
