@@ -171,13 +171,21 @@ def check(claim: Claim, cells: Mapping[Cell, Sequence[ResultRow]], converged: Ma
     return Verdict(claim, verdict, effects, limited)
 
 
+def _digits(*values: float) -> int:
+    """Decimals that show an effect and its interval: 3, or 2 significant digits of the largest when all are
+    below 0.001 in size (so an effect of 2e-4 reads -0.00021 [-0.00045, +0.00003], not -0.000 [-0.000, +0.000])."""
+    size = max((abs(v) for v in values if np.isfinite(v)), default=0.0)
+    return 3 if size == 0 or size >= 1e-3 else min(8, 1 - int(np.floor(np.log10(size))))
+
+
 def evidence(verdict: Verdict, name: Callable[[str], str] = str) -> str:
     """One line per effect: value, interval and n, or why there is no interval (labels shown through ``name``)."""
     lines = []
     for e in verdict.effects:
-        interval = (f"[{e.low:+.3f}, {e.high:+.3f}]" if np.isfinite(e.low)
+        d = _digits(e.value, e.low, e.high)
+        interval = (f"[{e.low:+.{d}f}, {e.high:+.{d}f}]" if np.isfinite(e.low)
                     else "too few shapes for an interval")
-        value = f"{e.value:.3f}" if e.comparison.b is None else f"{e.value:+.3f}"  # a level has no sign
+        value = f"{e.value:.{d}f}" if e.comparison.b is None else f"{e.value:+.{d}f}"  # a level has no sign
         lines.append(f"{e.comparison.describe(name)}: {value} {interval} (n = {e.n}) → {e.verdict}")
     missing = len(verdict.claim.comparisons) - len(verdict.effects)
     if missing and verdict.effects:

@@ -1,5 +1,6 @@
 """Claims as paired effects with bootstrap intervals and three-way verdicts (synthetic rows, no reconstruction)."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -124,3 +125,13 @@ def test_golden_claim_and_table():
     _golden("claim_table6.html", claims_table(exps, groups, plan) + "\n")
     _golden("method_table6.html", method_table(groups["table6/chairs"], ("nkf_chairs", "nkf"), ("iou", "chamfer_l1"),
                                                {"nkf": {"iou": 0.949}}, "golden") + "\n")
+
+
+def test_an_effect_below_a_thousandth_keeps_its_digits():
+    from benchmarks.claims import evidence
+
+    line = evidence(check(claim(), cells(2e-4, spread=1e-4), {}))
+    value, low, high = (float(v) for v in re.findall(r"[+-]\d\.\d+", line)[:3])
+    assert "0.000 " not in line and low < value < high and value == pytest.approx(2e-4, abs=1e-4)
+    assert re.search(r"\+0\.0002\d ", line)  # two significant digits, not a rounded -0.000 [-0.000, +0.000]
+    assert re.search(r": \+0\.0\d\d \[", evidence(check(claim(), cells(0.05), {})))  # a usual effect: 3 decimals
