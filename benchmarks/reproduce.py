@@ -210,6 +210,12 @@ def trained_model(job: ModelJob, preset: Preset, paths: Paths) -> Path | None:
     return final if final.is_file() else None
 
 
+def same_run(previous: dict[str, Any], plan: dict[str, Any]) -> bool:
+    """Whether the plan an earlier call wrote is of ``plan``'s preset and data (so its rows are this plan's too)."""
+    # compared as JSON reads them back: the preset's tuples are lists there
+    return bool(previous) and all(json.loads(dumps_json(plan[k])) == previous.get(k) for k in ("preset", "data"))
+
+
 def carry_over(previous: dict[str, Any], plan: dict[str, Any]) -> dict[str, Any]:
     """``plan`` (a call's fresh plan, no jobs resolved yet) with what an earlier call into the same folder recorded.
 
@@ -217,8 +223,7 @@ def carry_over(previous: dict[str, Any], plan: dict[str, Any]) -> dict[str, Any]
     convergence too: their experiments, needs, resolved jobs and untrained jobs are kept, except the jobs
     ``plan`` needs, which this call resolves again. A previous plan of another preset or data is dropped.
     """
-    # compared as JSON reads them back: the preset's tuples are lists there
-    if not previous or any(json.loads(dumps_json(plan[k])) != previous.get(k) for k in ("preset", "data")):
+    if not same_run(previous, plan):
         return plan
     needed = plan["needed"]
     return {**plan, "experiments": [*(e for e in previous["experiments"] if e not in plan["experiments"]),
@@ -258,7 +263,11 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
             "data": {"objects": str(paths.objects), "rooms_without_walls": str(paths.nowalls)}, "jobs": {},
             "needed": plan_jobs, "untrained": [],
             "extra_methods": {n: origin(n) for n in extra_methods}}
-    plan = carry_over(read_plan(paths.out / "plan.json"), plan)
+    previous = read_plan(paths.out / "plan.json")
+    # a model an earlier call trained here and whose file is gone (a fresh clone of a bundle): its rows stay
+    # in the store, and shown, so --trained-only keeps its record instead of listing it as never trained
+    earlier = previous.get("jobs", {}) if same_run(previous, plan) else {}
+    plan = carry_over(previous, plan)
 
     def write_plan() -> None:
         write_text_atomic(paths.out / "plan.json", dumps_json(plan))
@@ -268,10 +277,14 @@ def reproduce(names: tuple[str, ...] | None, preset: Preset, paths: Paths, threa
         for setting in exp.settings:
             for entry in setting.entries:
                 job = entry.job
-                if job is None or job.key in checkpoints or job.key in plan["untrained"]:
+                if job is None or job.key in checkpoints or job.key in plan["untrained"] or job.key in plan["jobs"]:
                     continue
                 path = (trained_model(job, preset, paths) if trained_only
                         else ensure_model(job, preset, paths, threads, log, retrain, train_launcher))
+                if path is None and job.key in earlier:
+                    log(f"{job.key}: its model is not here; its stored rows and their record kept (--trained-only)")
+                    plan["jobs"][job.key] = earlier[job.key]  # no new rows are computed with it
+                    continue
                 if path is None:
                     log(f"{job.key}: not trained yet, left out (--trained-only)")
                     plan["untrained"].append(job.key)

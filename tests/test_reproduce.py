@@ -3,6 +3,7 @@
 import dataclasses
 import json
 import os
+import shutil
 import sqlite3
 
 import pytest
@@ -120,6 +121,7 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path, monkeypatch):
     with sqlite3.connect(db) as con:
         assert con.execute("select count(*) from results").fetchone()[0] == count
     assert len((paths.out / "compute.jsonl").read_text().splitlines()) == len(compute)  # nothing new was done
+    plan_before = json.loads((paths.out / "plan.json").read_text())
     # --trained-only evaluates what exists (the shipped NKF) and leaves the untrained chairs-only model out
     # (an empty zoo: the real one may hold a chairs-only entry)
     monkeypatch.setattr(zoo, "ZOO", tmp_path / "no-zoo")
@@ -129,6 +131,15 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path, monkeypatch):
     assert plan["untrained"] == ["nkf,chair,noise=0,n=1000"] and not [x for x in lines if x.startswith("train ")]
     with sqlite3.connect(only.out / "results.sqlite") as con:
         assert {r[0] for r in con.execute("select distinct label from shown")} == {"nkf"}
+    # a model trained here whose file is gone (a clone of a bundle): --trained-only keeps its rows' record
+    ablated = sorted((paths.out / "models").glob("*ablation"))
+    gone = ablated[0].name
+    shutil.rmtree(ablated[0])
+    lines = []
+    kept = reproduce(("table5",), TINY, paths, log=lines.append, trained_only=True)
+    assert kept["jobs"][gone] == plan_before["jobs"][gone] and gone not in kept["untrained"]
+    assert f"{gone}: its model is not here; its stored rows and their record kept (--trained-only)" in lines
+    assert all(" 0 new rows" in line for line in lines if "new rows" in line)
     with open(paths.out / "compute.jsonl", "a") as f:
         f.write('{"kind": "train", "wall')  # a line cut short by a kill does not break the report
     index = build_report(paths.out, paths.out / "report")
