@@ -34,6 +34,22 @@ def shown_path(path: str | Path) -> str:
         return str(path)
 
 
+def stored_path(path: str | Path) -> str:
+    """``path`` as plan.json records it: relative to the project's checkout when inside it, so that a clone at
+    another path reads it, else absolute."""
+    resolved = Path(path).resolve()
+    try:
+        return str(resolved.relative_to(ROOT))
+    except ValueError:
+        return str(resolved)
+
+
+def stored_file(recorded: str) -> Path:
+    """The file a path recorded by :func:`stored_path` names (a relative one lies in the checkout)."""
+    path = Path(recorded)
+    return path if path.is_absolute() else ROOT / path
+
+
 def cpu_name() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():

@@ -34,9 +34,10 @@ from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
 from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, Setting,
                                    experiments, with_extra_methods)
 from benchmarks.experiments import display_name as name
+from benchmarks.interior_study import read_study as read_interiors
 from benchmarks.metrics import METRICS
 from benchmarks.percat_study import SHAPES, read_study
-from benchmarks.provenance import shown_path
+from benchmarks.provenance import shown_path, stored_file
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, group, per_category, ranks, stat, summarise
 from benchmarks.templating import Markup, macros, render
@@ -67,6 +68,7 @@ class Page:
     drawn: dict[str, Path] = field(default_factory=dict)  # every mesh a figure drew: the path named -> the file read
     datasets: dict[str, dict] = field(default_factory=dict)  # dataset folder -> its dataset.json (else the bundle's copy)
     curves: dict[str, list[dict[str, str]]] = field(default_factory=dict)  # history.csv -> its validations (else the bundle's)
+    jobs: dict[str, dict[str, Any]] = field(default_factory=dict)  # plan.json's models, by job key
 
 
 def tables():
@@ -277,7 +279,7 @@ def section_table5(definition: Experiment, groups: Groups, page: Page) -> Markup
     rows = [{"with_l1": with_l1, "cells": [{"ours": _mean(cases.get(grid[with_l1, d], []), "iou"),
                                             "paper": paper.TABLE5[with_l1][d]} for d in dims]}
             for with_l1 in (False, True)]
-    return sections().ablation(dims, rows)
+    return sections().ablation(dims, rows) + _local_budget(definition, page)
 
 
 def section_table6(definition: Experiment, groups: Groups, page: Page) -> Markup:
@@ -287,7 +289,24 @@ def section_table6(definition: Experiment, groups: Groups, page: Page) -> Markup
         return _absent(page, "Table 6 (chairs only)")
     ref = {"nkf_chairs": {c: v["iou"] for c, v in paper.TABLE6["chairs_only"].items()},
            "nkf": {c: v["iou"] for c, v in paper.TABLE6["all"].items()}}
-    return category_table(exp, labels, "iou", ref, "IoU per category") + viewers(exp, labels, page)
+    return (category_table(exp, labels, "iou", ref, "IoU per category") + interior_table(read_interiors())
+            + viewers(exp, labels, page))
+
+
+def interior_table(study: dict[str, Any]) -> Markup:
+    """Table 6's drop traced (benchmarks.interior_study): the training shapes' inside depth per category beside
+    where each model's sign of f is wrong on the same test shapes."""
+    if not study:
+        return Markup()
+    depth = study["depth"]
+    rows = [{"category": c, "n": r["n"], "deep": depth.get(c, {}).get("deep"), "deepest": depth.get(c, {}).get("deepest"),
+             "chairs": r["chairs"], "all": r["all"]} for c, r in study["errors"].items()]
+    chairs = depth.get("chair", {})
+    note = (f"The training chairs' deepest inside point lies {chairs.get('deepest', float('nan')):.3f} from their surface "
+            f"(over {chairs.get('n', 0)} shapes of {study['train']}). "
+            "python -m benchmarks.interior_study reproduces the table.")
+    return tables().details(f"where the chairs-only model goes wrong: {len(rows)} categories",
+                            sections().interiors(rows, study["near"]) + tables().note(note))
 
 
 def section_inputs(definition: Experiment, groups: Groups, page: Page) -> Markup:
@@ -400,7 +419,22 @@ def section_fig9(definition: Experiment, groups: Groups, page: Page) -> Markup:
             pts.append((1000, at[1000]))
     points = sorted({n for pts in series.values() for n, _ in pts})
     rows = [{"name": name(lab), "iou": dict(pts)} for lab, pts in sorted(series.items())]
-    return sections().density(_svg_plot(series, "procedural test shapes; -1k: trained on 1000 points"), points, rows)
+    return (sections().density(_svg_plot(series, "procedural test shapes; -1k: trained on 1000 points"), points, rows)
+            + _local_budget(definition, page))
+
+
+def _local_budget(definition: Experiment, page: Page) -> Markup:
+    """A note on the models of ``definition`` trained in the results folder rather than taken from the zoo:
+    how many, their steps x shapes, and whether they converged; nothing when every model is the zoo's."""
+    keys = sorted({e.job.key for s in definition.settings for e in s.entries if e.job})
+    here = [page.jobs[k] for k in keys if k in page.jobs and not page.jobs[k].get("zoo")]
+    if not here:
+        return Markup()
+    budgets = sorted({(j.get("steps") or 0, j.get("batch_shapes") or 1) for j in here})
+    each = " or ".join(f"{steps} steps × {shapes} shape{'' if shapes == 1 else 's'}" for steps, shapes in budgets)
+    converged = sum(j.get("converged") is True for j in here)
+    return tables().note(f"{len(here)} of these models were trained here for {each} each, a shorter budget than "
+                         f"the model zoo's; {converged} of them converged (see Models).")
 
 
 def section_weighted(definition: Experiment, groups: Groups, page: Page) -> Markup:
@@ -465,7 +499,7 @@ def _curves_svg(histories: dict[str, tuple[list[tuple[float, float]], bool]]) ->
 def _validations(history: str, page: Page) -> list[dict[str, str]]:
     """The rows of the training history at ``history`` that hold a validation IoU, else the bundle's copy of them."""
     try:
-        rows = read_history(Path(history))
+        rows = read_history(stored_file(history))
     except (OSError, ValueError):
         return page.curves.get(history, [])
     kept = ("step", "seconds", "cpu_seconds", "val_iou")
@@ -682,7 +716,8 @@ def build_report(results: Path, out: Path, bundle: bool = False) -> Path:
         raise ValueError(f"{db}: holds no result rows")
     plan = read_plan(db.parent / "plan.json")
     groups = group(rows)
-    page = Page([], [], copies=read_index(db.parent), datasets=read_datasets(db.parent), curves=read_curves(db.parent))
+    page = Page([], [], copies=read_index(db.parent), datasets=read_datasets(db.parent), curves=read_curves(db.parent),
+                jobs=plan.get("jobs", {}))
     compute_path = db.parent / "compute.jsonl"
     if compute_path.is_file():
         page.compute = _compute_lines(compute_path)

@@ -35,6 +35,7 @@ from benchmarks.zoo import model_config
 from benchmarks.experiments import (ABLATION, ModelJob, Preset, Setting, experiments, finetune_base, jobs,
                                     with_extra_methods)
 from benchmarks.methods import CHECKPOINTS, MODELS, origin
+from benchmarks.provenance import stored_path
 from benchmarks.report import read_plan
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
@@ -72,12 +73,12 @@ def checkpoint_summary(path: Path) -> dict[str, Any]:
     """What plan.json says of a checkpoint: where, whether shipped or from the zoo, budget, convergence, curve."""
     meta = torch.load(path, weights_only=True, map_location="cpu")["meta"]
     history = path.with_name("history.csv")
-    return {"checkpoint": str(path), "shipped": CHECKPOINTS in path.parents, "zoo": zoo.ZOO in path.parents,
+    return {"checkpoint": stored_path(path), "shipped": CHECKPOINTS in path.parents, "zoo": zoo.ZOO in path.parents,
             "fine_tuned": bool(meta["train_config"].get("init")), "steps": meta.get("steps"), "batch_shapes": meta["train_config"].get("batch_shapes", 1),
             "threads": meta["train_config"].get("threads", 1), "train_seconds": train_seconds(path),
             "cpu_seconds": cpu_seconds(path),
             "val_iou": meta.get("val_iou"), "converged": (meta.get("convergence") or {}).get("converged"),
-            "history": str(history) if history.is_file() else None}
+            "history": stored_path(history) if history.is_file() else None}
 
 
 def ensure_data(preset: Preset, paths: Paths, need_nowalls: bool, log: Log, client: Any = None) -> None:

@@ -2,6 +2,7 @@
 
 import dataclasses
 import html
+import json
 import re
 import shutil
 
@@ -98,6 +99,16 @@ def test_fig9_table_aligns_each_curve_with_its_densities(tmp_path):
     # 250, 1000 (the 1k model's value), 3000, in that order
     assert row.count("<td>") == 3 and row.index("0.500") < row.index("0.700") < row.index("0.900")
     assert "<th>250</th><th>1000</th><th>3000</th>" in table
+    assert "of these models were trained here" not in text  # no plan: nothing to say of the models' budgets
+    # the per-density models trained in the folder get their budget beside the figure; the zoo's 1k models do not
+    jobs = {"nkf,all,noise=0,n=1000": {"zoo": True, "steps": 24000, "batch_shapes": 4, "converged": True},
+            **{f"nkf,all,noise=0,n={n}": {"zoo": False, "steps": 200, "batch_shapes": 1, "converged": n == 3000}
+               for n in (250, 3000)}}
+    (tmp_path / "plan.json").write_text(json.dumps({"preset": {"name": "quick"}, "needed": {}, "jobs": jobs}))
+    text = build_report(tmp_path, tmp_path / "report").read_text()
+    fig9 = text[text.index("<section id='fig9'>"):]
+    assert ("2 of these models were trained here for 200 steps × 1 shape each, a shorter budget than the model "
+            "zoo's; 1 of them converged") in html.unescape(fig9[:fig9.index("</section>")])
 
 
 def test_footer_names_each_models_budget_and_sums_recorded_compute(tmp_path):

@@ -5,12 +5,14 @@ import json
 import os
 import shutil
 import sqlite3
+from pathlib import Path
 
 import pytest
 
 from benchmarks.browser import find_chromium, open_page
 from benchmarks import zoo
 from benchmarks.experiments import PRESETS, ModelJob, experiments, jobs
+from benchmarks.provenance import stored_file
 from benchmarks.reproduce import Paths, carry_over, reproduce, shipped_match, train_config
 from benchmarks.report import build_report
 from data_gen.dataset import DatasetConfig, SplitCounts
@@ -98,6 +100,10 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path, monkeypatch):
             "table5/ablation", "table6/chairs", "fig9/points=250", "weighted/noise=0.0025"} <= experiments_stored
     plan = json.loads((paths.out / "plan.json").read_text())
     assert plan["jobs"]["nkf,all,noise=0,n=1000"]["shipped"] is True
+    # a checkpoint in the checkout is recorded relative to it (a clone elsewhere reads it), one outside absolutely
+    shipped = plan["jobs"]["nkf,all,noise=0,n=1000"]
+    assert not Path(shipped["checkpoint"]).is_absolute() and stored_file(shipped["checkpoint"]).is_file()
+    assert all(Path(j["checkpoint"]).is_absolute() for j in plan["jobs"].values() if not j["shipped"])
     assert (paths.out / "models" / "nkf,room,noise=0,n=1000,walls=none" / "model.pt").is_file()
     trained = [j for j in plan["jobs"].values() if not j["shipped"]]
     assert trained and all(j["train_seconds"] > 0 and j["steps"] >= 1 for j in trained)
