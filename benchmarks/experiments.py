@@ -292,8 +292,8 @@ def lig_entries(p: Preset, patches: tuple[float, ...]) -> tuple[Entry, ...]:
 
 DISPLAY_NAMES = {"spsr": "SPSR", "onet": "OccNet", "conv_onet": "Conv-OccNet", "conv_onet_pm": "Conv-OccNet*",
                  "ns": "Neural Splines", "nkf": "NKF (ours)", "nkf_weighted": "NKF weighted",
-                 "nkf_chairs": "NKF chairs only", "conv_onet_walls": "Conv-OccNet (w. walls)",
-                 "conv_onet_no_walls": "Conv-OccNet (w.o. walls)", "lig": "LIG",
+                 "nkf_chairs": "NKF chairs only", "nkf_chairs_armchairs": "NKF chairs + armchairs",
+                 "conv_onet_walls": "Conv-OccNet (w. walls)", "conv_onet_no_walls": "Conv-OccNet (w.o. walls)", "lig": "LIG",
                  **{lig_label(p): f"LIG, parts {p:g}" for p in LIG_PATCHES}}
 
 
@@ -440,14 +440,19 @@ def table5(p: Preset) -> Experiment:
 
 def table6(p: Preset) -> Experiment:
     entries = (_learned("nkf_chairs", "nkf", ModelJob("nkf", categories=("chair",))),
+               _learned("nkf_chairs_armchairs", "nkf", ModelJob("nkf", categories=("chair", "armchair"))),
                _learned("nkf", "nkf", ModelJob("nkf")))
     key = SettingKey("table6", "chairs")
+    paper_value = f"Table 6: {paper.TABLE6['chairs_only']['mean']['iou']:.3f} against {paper.TABLE6['all']['mean']['iou']:.3f}"
     claim = Claim("chairs_only_close", "A model trained only on chairs is only slightly worse than the "
-                  "all-category model (here: by less than 0.03 IoU).",
-                  f"Table 6: {paper.TABLE6['chairs_only']['mean']['iou']:.3f} against {paper.TABLE6['all']['mean']['iou']:.3f}",
+                  "all-category model (here: by less than 0.03 IoU).", paper_value,
                   (Comparison(Cell(str(key), "nkf_chairs"), Cell(str(key), "nkf")),), threshold=-0.03)
+    armchairs = Claim("chairs_armchairs_close", "The same with upholstered armchairs among the training chairs, as "
+                      "ShapeNet's chair category has them (beyond the paper: our chair generator has none).",
+                      paper_value, (Comparison(Cell(str(key), "nkf_chairs_armchairs"), Cell(str(key), "nkf")),),
+                      threshold=-0.03)
     return Experiment("table6", "A model trained only on chairs vs the all-category model", (
-        Setting(key, InputSpec(1000), p.categories, entries, p.per_category),), (claim,))
+        Setting(key, InputSpec(1000), p.categories, entries, p.per_category),), (claim, armchairs))
 
 
 def fig9(p: Preset) -> Experiment:

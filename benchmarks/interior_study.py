@@ -7,8 +7,8 @@ Two measurements, recorded in :data:`STUDY` (committed; the report shows it unde
 - ``depth``: per category of the training dataset (its first :data:`TRAIN_SHAPES` training shapes), how much
   of the box the shapes fill and how deep their insides reach: the share of inside volume points farther
   than :data:`NEAR` from the shape's surface samples, and the deepest such point.
-- ``errors``: per test category (its first ``--shapes`` test shapes), both Table 6 models of the zoo on the
-  same 1000-point inputs: the IoU of the sign of f on the shape's uniform volume points, and where the sign
+- ``errors``: per test category (its first ``--shapes`` test shapes), each Table 6 model the zoo holds
+  (:data:`MODELS`; the chairs-only and the all-category ones are required) on the same 1000-point inputs: the IoU of the sign of f on the shape's uniform volume points, and where the sign
   is wrong: the share of inside points farther than :data:`NEAR` from every input point that f calls
   outside (``deep_out``), of outside points that far that it calls inside (``far_in``), and of points nearer
   the input that it gets wrong (``near_wrong``).
@@ -42,7 +42,10 @@ from nkf.extraction import ExtractionConfig
 STUDY = CHECKPOINTS / "table6_interiors.json"
 NEAR = 0.03  # a volume point nearer than this to the surface (depth) or to an input point is "near"
 TRAIN_SHAPES = 12  # training shapes per category whose depth is measured
-MODELS = {"chairs": ModelJob("nkf", categories=("chair",)), "all": ModelJob("nkf")}  # Table 6's two models
+# Table 6's models, in the order the report shows them, and how it names them
+MODELS = {"chairs": ModelJob("nkf", categories=("chair",)),
+          "armchairs": ModelJob("nkf", categories=("chair", "armchair")), "all": ModelJob("nkf")}
+TITLES = {"chairs": "chairs only", "armchairs": "chairs + armchairs", "all": "all"}
 INPUT = InputSpec(n_points=1000)  # Table 6's input
 
 
@@ -122,11 +125,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.shapes < 1:
             raise ValueError(f"--shapes {args.shapes}: expected at least 1")
-        checkpoints = {name: zoo.checkpoint(job) for name, job in MODELS.items()}
-        missing = [MODELS[name].key for name, path in checkpoints.items() if path is None]
+        found = {name: zoo.checkpoint(job) for name, job in MODELS.items()}
+        missing = [MODELS[name].key for name in ("chairs", "all") if found[name] is None]
         if missing:
             raise FileNotFoundError(f"no zoo checkpoint for {', '.join(missing)} "
                                     f"(nkf-bench zoo train '{missing[0]}')")
+        checkpoints = {name: path for name, path in found.items() if path is not None}
         study = {"near": NEAR, "train": str(args.train), "test": str(args.test),
                  "models": {name: zoo.sha256(path) for name, path in checkpoints.items()},
                  "depth": depth(args.train), "errors": errors(args.test, checkpoints, args.shapes)}
@@ -134,12 +138,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"interior_study: error: {exc}", file=sys.stderr)
         return 2
     write_text_atomic(args.out, dumps_json(study))
-    print(f"{'category':12s} {'deep':>6s} {'deepest':>8s}  {'IoU chairs / all':>16s}  {'deep inside called out':>22s}")
+    names = list(checkpoints)
+    print(f"{'category':12s} {'deep':>6s} {'deepest':>8s}  IoU ({' / '.join(names)})  far inside called outside")
     for category, row in study["errors"].items():
         d = study["depth"].get(category, {})
-        print(f"{category:12s} {d.get('deep', np.nan):6.3f} {d.get('deepest', np.nan):8.3f}  "
-              f"{row['chairs']['iou']:7.3f} / {row['all']['iou']:.3f}  {fmt(row['chairs']['deep_out']):>9s} / "
-              f"{fmt(row['all']['deep_out'])}")
+        print(f"{category:12s} {fmt(d.get('deep')):>6s} {fmt(d.get('deepest')):>8s}  "
+              f"{' / '.join(fmt(row[m]['iou']) for m in names)}  {' / '.join(fmt(row[m]['deep_out']) for m in names)}")
     print(f"wrote {args.out}")
     return 0
 

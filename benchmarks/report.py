@@ -34,6 +34,7 @@ from benchmarks.claims import MIN_SHAPES, Cell, check, evidence
 from benchmarks.experiments import (ABLATION, DEVIATIONS, PRESETS, Experiment, Setting,
                                    experiments, with_extra_methods)
 from benchmarks.experiments import display_name as name
+from benchmarks.interior_study import TITLES as INTERIOR_TITLES
 from benchmarks.interior_study import read_study as read_interiors
 from benchmarks.metrics import METRICS
 from benchmarks.percat_study import SHAPES, read_study
@@ -298,15 +299,16 @@ def interior_table(study: dict[str, Any]) -> Markup:
     where each model's sign of f is wrong on the same test shapes."""
     if not study:
         return Markup()
-    depth = study["depth"]
+    depth, models = study["depth"], [m for m in INTERIOR_TITLES if m in study["models"]]
     rows = [{"category": c, "n": r["n"], "deep": depth.get(c, {}).get("deep"), "deepest": depth.get(c, {}).get("deepest"),
-             "chairs": r["chairs"], "all": r["all"]} for c, r in study["errors"].items()]
+             "models": [r[m] for m in models]} for c, r in study["errors"].items()]
     chairs = depth.get("chair", {})
     note = (f"The training chairs' deepest inside point lies {chairs.get('deepest', float('nan')):.3f} from their surface "
             f"(over {chairs.get('n', 0)} shapes of {study['train']}). "
             "python -m benchmarks.interior_study reproduces the table.")
     return tables().details(f"where the chairs-only model goes wrong: {len(rows)} categories",
-                            sections().interiors(rows, study["near"]) + tables().note(note))
+                            sections().interiors([INTERIOR_TITLES[m] for m in models], rows, study["near"])
+                            + tables().note(note))
 
 
 def section_inputs(definition: Experiment, groups: Groups, page: Page) -> Markup:

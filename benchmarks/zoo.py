@@ -53,6 +53,7 @@ IN_PROGRESS = CHECKPOINTS / "zoo-runs"
 DATASET = "zoo"  # the datagen preset (data_gen.dataset.PRESETS) of a recipe that names no other
 DATASET_200 = "zoo-200"  # the same categories with twice the training shapes (OccNet trains there)
 DATASET_CHAIRS = "zoo-chairs"  # 1300 training chairs: the zoo's shape count, of one category
+DATASET_ARMCHAIRS = "zoo-chairs-armchairs"  # 650 chairs and 650 upholstered armchairs
 ENTRY = "entry.json"
 
 
@@ -131,8 +132,10 @@ ROOM_VAL_SHAPES = 50
 # chairs (validated on 4) the chairs-only NKF dropped 0.151 on the other categories, and its drop grew as
 # it trained (it specialised to them). With the same budget on 1300 chairs only the categories differ: it
 # still drops 0.157, so the drop is not the set's size.
-CATEGORY_DATASETS = {"chair": DATASET_CHAIRS}
-CATEGORY_VAL_SHAPES = 50
+# The chairs-only model calls the deep insides of solids outside (benchmarks.interior_study): no procedural
+# chair has one. So a second chairs model trains with upholstered armchairs among its chairs, as ShapeNet's.
+CATEGORY_DATASETS = {("chair",): DATASET_CHAIRS, ("chair", "armchair"): DATASET_ARMCHAIRS}
+CATEGORY_VAL_SHAPES = 50  # in all, shared out over the job's categories
 
 # Completion is the harder change of inputs, so partial jobs fine-tune for longer, by model. NKF's 400-step
 # fine-tune on partial clouds was still gaining (+0.011 validation IoU in its last quarter, 0.484 -> 0.494),
@@ -165,9 +168,9 @@ def recipe(job: ModelJob) -> Recipe:
         scene = job.categories == (ROOM_CATEGORY,)
         if scene:
             plan = dataclasses.replace(plan, val_shapes=ROOM_VAL_SHAPES)
-        elif len(job.categories) == 1 and job.categories[0] in CATEGORY_DATASETS:
-            plan = dataclasses.replace(plan, dataset=CATEGORY_DATASETS[job.categories[0]],
-                                       val_shapes=CATEGORY_VAL_SHAPES)
+        elif job.categories in CATEGORY_DATASETS:
+            plan = dataclasses.replace(plan, dataset=CATEGORY_DATASETS[job.categories],
+                                       val_shapes=CATEGORY_VAL_SHAPES // len(job.categories))
         elif job.categories and plan.subset_dataset:  # on some of the object categories
             plan = dataclasses.replace(plan, dataset=plan.subset_dataset)
         return plan

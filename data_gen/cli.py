@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from data_gen import cluster
-from data_gen.categories.registry import SHAPENET_CATEGORIES
+from data_gen.categories.registry import ALL_CATEGORIES
 from data_gen.dataset import PRESETS, DatasetConfig, DatasetError, SplitCounts, build_dataset, with_overrides
 from data_gen.shapefiles import SampleConfig
 
@@ -36,7 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        help="dataset size: smoke (seconds), quick (CPU training), full (paper-sized). "
                             "Default: smoke, or none when only --meshes is given")
     build.add_argument("--out", type=Path, help="output folder (default: data/<preset>, or data/local)")
-    build.add_argument("--categories", help=f"comma-separated subset of: {','.join(SHAPENET_CATEGORIES)}; "
+    build.add_argument("--categories", help=f"comma-separated subset of: {','.join(ALL_CATEGORIES)}; "
                                             "'none' for no procedural objects")
     for split in ("train", "val", "test"):
         build.add_argument(f"--{split}", type=int, metavar="N", help=f"objects per category in {split}")
@@ -95,9 +95,9 @@ def config_from_args(args: argparse.Namespace, parser: argparse.ArgumentParser) 
     categories = base.categories
     if args.categories is not None:
         wanted = [] if args.categories.strip() == "none" else [c.strip() for c in args.categories.split(",") if c.strip()]
-        unknown = [c for c in wanted if c not in SHAPENET_CATEGORIES]
+        unknown = [c for c in wanted if c not in ALL_CATEGORIES]
         if unknown:
-            parser.error(f"unknown categories: {', '.join(unknown)} (choose from {', '.join(SHAPENET_CATEGORIES)})")
+            parser.error(f"unknown categories: {', '.join(unknown)} (choose from {', '.join(ALL_CATEGORIES)})")
         categories = tuple(wanted)
     objects = SplitCounts(*(getattr(args, s) if getattr(args, s) is not None else getattr(base.objects, s)
                             for s in ("train", "val", "test")))

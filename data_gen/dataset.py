@@ -101,6 +101,9 @@ PRESETS: dict[str, DatasetConfig] = {
     # model of Table 6), and 50 validation chairs; its first 100 training, 4 validation and its test chairs
     # are the zoo's
     "zoo-chairs": DatasetConfig(categories=("chair",), objects=SplitCounts(1300, 50, 10)),
+    # as many shapes again, half of them upholstered armchairs (data_gen/categories/armchair.py), as ShapeNet's
+    # chair category holds such chairs; its chairs are the first of zoo-chairs
+    "zoo-chairs-armchairs": DatasetConfig(categories=("chair", "armchair"), objects=SplitCounts(650, 25, 5)),
 }
 
 

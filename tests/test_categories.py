@@ -5,17 +5,17 @@ import pytest
 
 from data_gen import csg
 from data_gen.categories import GENERATORS
-from data_gen.categories.registry import SHAPENET_CATEGORIES
+from data_gen.categories.registry import ALL_CATEGORIES, SHAPENET_CATEGORIES
 
 SEEDS = range(12)
 
 
 def test_all_thirteen_categories_registered():
-    assert sorted(GENERATORS) == sorted(SHAPENET_CATEGORIES)
-    assert len(SHAPENET_CATEGORIES) == 13
+    assert sorted(GENERATORS) == sorted(ALL_CATEGORIES)
+    assert len(SHAPENET_CATEGORIES) == 13 and "armchair" in ALL_CATEGORIES and "armchair" not in SHAPENET_CATEGORIES
 
 
-@pytest.mark.parametrize("category", SHAPENET_CATEGORIES)
+@pytest.mark.parametrize("category", ALL_CATEGORIES)
 def test_shapes_are_watertight_manifold_and_in_frame(category):
     volumes = []
     for seed in SEEDS:
@@ -33,7 +33,7 @@ def test_shapes_are_watertight_manifold_and_in_frame(category):
     assert np.std(volumes) > 1e-4
 
 
-@pytest.mark.parametrize("category", SHAPENET_CATEGORIES)
+@pytest.mark.parametrize("category", ALL_CATEGORIES)
 def test_generator_is_pure_function_of_rng(category):
     a = csg.to_trimesh(GENERATORS[category](np.random.default_rng(5)).solid)
     b = csg.to_trimesh(GENERATORS[category](np.random.default_rng(5)).solid)
@@ -41,7 +41,7 @@ def test_generator_is_pure_function_of_rng(category):
     np.testing.assert_array_equal(a.faces, b.faces)
 
 
-@pytest.mark.parametrize("category", SHAPENET_CATEGORIES)
+@pytest.mark.parametrize("category", ALL_CATEGORIES)
 def test_structural_variety_in_params(category):
     # at least one structural (non-numeric) choice takes more than one value over 30 shapes
     seen: dict[str, set] = {}

@@ -24,21 +24,21 @@ def test_sign_errors_split_the_wrong_points_by_their_distance_from_the_input():
     assert NEAR < 0.1
 
 
-def test_depth_finds_the_thick_shapes_deeper_than_the_thin_ones(tmp_path):
-    config = DatasetConfig(categories=("cabinet", "rifle"), objects=SplitCounts(2, 1, 1), rooms=SplitCounts(0, 0, 0),
-                           samples=SampleConfig(n_surface=4000, n_uniform=4000, n_near=10))
+def test_depth_finds_the_armchairs_deeper_inside_than_the_chairs(tmp_path):
+    config = DatasetConfig(categories=("armchair", "chair"), objects=SplitCounts(3, 1, 1), rooms=SplitCounts(0, 0, 0),
+                           samples=SampleConfig(n_surface=8000, n_uniform=8000, n_near=10))
     assert not build_dataset(tmp_path / "d", config, workers=1).failures
-    found = depth(tmp_path / "d", shapes=2)
-    assert set(found) == {"cabinet", "rifle"} and found["cabinet"]["n"] == 2
-    # a cabinet's box is deep inside; a rifle is a thin rod
-    assert found["cabinet"]["deepest"] > 2 * found["rifle"]["deepest"]
-    assert found["cabinet"]["deep"] > found["rifle"]["deep"]
+    found = depth(tmp_path / "d", shapes=3)
+    assert set(found) == {"armchair", "chair"} and found["armchair"]["n"] == 3
+    # what the armchair generator is for: upholstered bodies, where every part of a chair is thin
+    assert found["armchair"]["deepest"] > 1.5 * found["chair"]["deepest"]
+    assert found["armchair"]["deep"] > 2 * found["chair"]["deep"]
 
 
 def test_the_report_tables_the_study_and_rejects_a_file_that_is_not_one(tmp_path):
     errors = {"iou": 0.5, "deep_out": 0.4, "far_in": 0.01, "near_wrong": 0.03}
     fine = {"iou": 0.98, "deep_out": 0.002, "far_in": 0.001, "near_wrong": 0.02}
-    study = {"near": NEAR, "train": "data/zoo", "test": "data/quick", "models": {},
+    study = {"near": NEAR, "train": "data/zoo", "test": "data/quick", "models": {"all": "b", "chairs": "a"},
              "depth": {"chair": {"inside": 0.03, "deep": 0.08, "deepest": 0.068, "n": 12},
                        "cabinet": {"inside": 0.13, "deep": 0.56, "deepest": 0.329, "n": 12}},
              "errors": {"cabinet": {"n": 3, "chairs": errors, "all": fine}}}
@@ -49,6 +49,14 @@ def test_the_report_tables_the_study_and_rejects_a_file_that_is_not_one(tmp_path
     assert [float(x) for x in row.replace("</td>", "").split("<td>")[1:]] == [
         0.56, 0.329, 0.5, 0.98, 0.4, 0.002, 0.01, 0.001, 0.03, 0.02]
     assert "deepest inside point lies 0.068 from their surface (over 12 shapes of data/zoo)" in text
+    # a third model recorded gets its column in each group, in the study's order (chairs only, + armchairs, all)
+    study["models"]["armchairs"] = "c"
+    study["errors"]["cabinet"]["armchairs"] = {"iou": 0.9, "deep_out": 0.05, "far_in": 0.0, "near_wrong": 0.025}
+    text = html.unescape(str(interior_table(study)))
+    row = text[text.index("<th>cabinet (3)</th>"):]
+    cells = [float(x) for x in row[:row.index("</tr>")].replace("</td>", "").split("<td>")[1:]]
+    assert cells[2:5] == [0.5, 0.9, 0.98] and cells[5:8] == [0.4, 0.05, 0.002]
+    assert text.count("<th>chairs + armchairs</th>") == 4
     assert str(interior_table({})) == ""
     path = tmp_path / "study.json"
     path.write_text(json.dumps({"depth": {}}))

@@ -15,7 +15,7 @@ import trimesh
 
 from data_gen import csg
 from data_gen.categories import GENERATORS
-from data_gen.categories.registry import SHAPENET_CATEGORIES
+from data_gen.categories.registry import ALL_CATEGORIES, SHAPENET_CATEGORIES
 from data_gen.dataset import DatasetConfig, Job, _build_one, shape_seed
 from data_gen.ingest import _merge_safe, ingest
 from data_gen.rooms import generate_room
@@ -65,7 +65,7 @@ def _assert_loads_closed(mesh: trimesh.Trimesh, path: Path, what: str, cavities:
     _assert_closed_solid(again, what)
 
 
-@pytest.mark.parametrize("category", SHAPENET_CATEGORIES)
+@pytest.mark.parametrize("category", ALL_CATEGORIES)
 def test_generated_objects_load_watertight(category, tmp_path):
     for i in SEEDS:
         what = f"{category}/train_{i:05d}"

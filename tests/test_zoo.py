@@ -378,6 +378,14 @@ def test_the_chairs_set_holds_the_zoos_chairs_and_as_many_training_shapes_as_the
     assert chairs.categories == ("chair",) and chairs.identity() == zoo_set.identity()  # the same shapes by index
     assert chairs.objects.train == len(zoo_set.categories) * zoo_set.objects.train
     assert chairs.objects.val >= 50 and chairs.objects.test == zoo_set.objects.test  # the quick test chairs
+    # the set with armchairs: as many training shapes, half of them the first chairs of the chairs set
+    mixed = DATA_PRESETS[zoo.DATASET_ARMCHAIRS]
+    assert mixed.categories == ("chair", "armchair") and mixed.identity() == chairs.identity()
+    assert len(mixed.categories) * mixed.objects.train == chairs.objects.train
+    job = zoo.zoo_jobs()["nkf,chair+armchair,noise=0,n=1000"]
+    config = zoo.train_config(job, "data")
+    assert Path(config.dataset) == Path("data") / zoo.DATASET_ARMCHAIRS and config.categories == job.categories
+    assert config.val_shapes * len(job.categories) == 50 and config.val_shapes <= mixed.objects.val
 
 
 def test_factor_study_table_compares_each_finished_variant_with_the_baseline():

@@ -29,6 +29,11 @@ SHAPENET_CATEGORIES: tuple[str, ...] = (
     "loudspeaker", "rifle", "sofa", "table", "telephone", "watercraft",
 )
 
+# generators beyond those 13, for datasets that name them (no paper table tests on them): "armchair", the
+# upholstered chairs ShapeNet's chair category holds and the chair generator's thin-part chairs leave out
+EXTRA_CATEGORIES: tuple[str, ...] = ("armchair",)
+ALL_CATEGORIES: tuple[str, ...] = SHAPENET_CATEGORIES + EXTRA_CATEGORIES
+
 Generator = Callable[[np.random.Generator], Shape]
 
 GENERATORS: dict[str, Generator] = {}

@@ -1,8 +1,9 @@
-"""Procedural sofas: 2-4 seat cushions on a box frame; arms none / square
-(track) / rolled; loose leaning back cushions or a tight back with a square or
-rounded top; low or high back; short legs (round tapered or block), a recessed
-plinth or a skirt to the floor; straight, chaise (one seat runs forward) or
-L-shaped sectional (a return section with its own side back) layouts.
+"""Procedural sofas (and, through :func:`upholstered`, one-seat armchairs): 2-4
+seat cushions on a box frame; arms none / square (track) / rolled; loose leaning
+back cushions or a tight back with a square or rounded top; low or high back;
+short legs (round tapered or block), a recessed plinth or a skirt to the floor;
+straight, chaise (one seat runs forward) or L-shaped sectional (a return section
+with its own side back) layouts.
 """
 
 from __future__ import annotations
@@ -105,13 +106,19 @@ def _legs(rng, rects, leg_h, params):
 @register("sofa")
 def generate(rng: np.random.Generator) -> Shape:
     """One sofa: frame + seat cushions + back + arms + base, in one of three layouts."""
-    layout = str(rng.choice(["straight", "chaise", "sectional"], p=[0.55, 0.2, 0.25]))
-    n = int(rng.integers(2, 4))  # seats (back cushions follow this)
-    n_seat = 1 if rng.random() < 0.2 else n  # sometimes one long bench cushion
-    sw = float(rng.uniform(0.55, 0.7))  # width of one seat
-    D = float(rng.uniform(0.82, 1.0))
+    return upholstered(rng, armchair=False)
+
+
+def upholstered(rng: np.random.Generator, armchair: bool) -> Shape:
+    """A sofa, or with ``armchair`` a one-seat upholstered armchair (a club chair: straight layout, a chair's
+    seat width and depth, arms more often). A sofa draws the same numbers either way."""
+    layout = "straight" if armchair else str(rng.choice(["straight", "chaise", "sectional"], p=[0.55, 0.2, 0.25]))
+    n = 1 if armchair else int(rng.integers(2, 4))  # seats (back cushions follow this)
+    n_seat = n if armchair else (1 if rng.random() < 0.2 else n)  # sometimes one long bench cushion
+    sw = float(rng.uniform(0.5, 0.66) if armchair else rng.uniform(0.55, 0.7))  # width of one seat
+    D = float(rng.uniform(0.72, 0.92) if armchair else rng.uniform(0.82, 1.0))
     bt = float(rng.uniform(0.15, 0.25))  # back thickness
-    arm_style = str(rng.choice(["none", "square", "rolled"], p=[0.15, 0.5, 0.35]))
+    arm_style = str(rng.choice(["none", "square", "rolled"], p=[0.1, 0.5, 0.4] if armchair else [0.15, 0.5, 0.35]))
     aw = float(rng.uniform(0.1, 0.24)) if arm_style != "none" else 0.0
     base = str(rng.choice(["legs", "plinth", "skirt"], p=[0.6, 0.25, 0.15]))
     leg_h = {"legs": float(rng.uniform(0.06, 0.16)), "plinth": float(rng.uniform(0.04, 0.09)), "skirt": 0.0}[base]
