@@ -1,10 +1,12 @@
 """Table 6's drop, traced: where the chairs-only NKF calls the inside of a shape outside.
 
-    python -m benchmarks.interior_study [--train data/zoo] [--test data/quick] [--shapes 3] [--out FILE]
+    python -m benchmarks.interior_study [--train data/zoo --train data/zoo-chairs-armchairs] [--test data/quick]
+                                        [--shapes 3] [--out FILE]
 
 Two measurements, recorded in :data:`STUDY` (committed; the report shows it under Table 6):
 
-- ``depth``: per category of the training dataset (its first :data:`TRAIN_SHAPES` training shapes), how much
+- ``depth``: per category of the training datasets (the first :data:`TRAIN_SHAPES` training shapes of each
+  category, from the first dataset that holds it), how much
   of the box the shapes fill and how deep their insides reach: the share of inside volume points farther
   than :data:`NEAR` from the shape's surface samples, and the deepest such point.
 - ``errors``: per test category (its first ``--shapes`` test shapes), each Table 6 model the zoo holds
@@ -117,7 +119,9 @@ def read_study(path: Path | None = None) -> dict[str, Any]:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.interior_study", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--train", type=Path, default=Path("data/zoo"), help="the models' training dataset")
+    parser.add_argument("--train", type=Path, action="append",
+                        help="a training dataset of the models (repeatable; default data/zoo and "
+                             "data/zoo-chairs-armchairs, where it is built)")
     parser.add_argument("--test", type=Path, default=Path("data/quick"), help="the dataset whose test shapes are read")
     parser.add_argument("--shapes", type=int, default=3, help="test shapes per category")
     parser.add_argument("--out", type=Path, default=STUDY)
@@ -131,9 +135,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise FileNotFoundError(f"no zoo checkpoint for {', '.join(missing)} "
                                     f"(nkf-bench zoo train '{missing[0]}')")
         checkpoints = {name: path for name, path in found.items() if path is not None}
-        study = {"near": NEAR, "train": str(args.train), "test": str(args.test),
+        armchairs = Path("data") / zoo.DATASET_ARMCHAIRS
+        train = args.train or [Path("data") / zoo.DATASET] + ([armchairs] if armchairs.is_dir() else [])
+        depths: dict[str, dict[str, float]] = {}
+        for dataset in train:
+            depths = {**depth(dataset), **depths}  # a category from the first dataset that holds it
+        study = {"near": NEAR, "train": [str(p) for p in train], "test": str(args.test),
                  "models": {name: zoo.sha256(path) for name, path in checkpoints.items()},
-                 "depth": depth(args.train), "errors": errors(args.test, checkpoints, args.shapes)}
+                 "depth": dict(sorted(depths.items())), "errors": errors(args.test, checkpoints, args.shapes)}
     except (FileNotFoundError, ValueError, RuntimeError) as exc:
         print(f"interior_study: error: {exc}", file=sys.stderr)
         return 2

@@ -41,7 +41,7 @@ from benchmarks.percat_study import SHAPES, read_study
 from benchmarks.provenance import shown_path, stored_file
 from benchmarks.store import ResultRow, ResultStore
 from benchmarks.summary import common_cases, group, per_category, ranks, stat, summarise
-from benchmarks.templating import Markup, macros, render
+from benchmarks.templating import Markup, fmt, macros, render
 from benchmarks.viewer import viewer_figure, viewer_script
 from data_gen.files import read_json, write_text_atomic
 from nkf.train import cpu_hours, read_history
@@ -302,9 +302,10 @@ def interior_table(study: dict[str, Any]) -> Markup:
     depth, models = study["depth"], [m for m in INTERIOR_TITLES if m in study["models"]]
     rows = [{"category": c, "n": r["n"], "deep": depth.get(c, {}).get("deep"), "deepest": depth.get(c, {}).get("deepest"),
              "models": [r[m] for m in models]} for c, r in study["errors"].items()]
-    chairs = depth.get("chair", {})
-    note = (f"The training chairs' deepest inside point lies {chairs.get('deepest', float('nan')):.3f} from their surface "
-            f"(over {chairs.get('n', 0)} shapes of {study['train']}). "
+    train = study["train"] if isinstance(study["train"], list) else [study["train"]]
+    deepest = "; ".join(f"the training {c}s' deepest inside point lies {fmt(depth[c]['deepest'])} from their surface "
+                        f"(over {depth[c]['n']} shapes)" for c in ("chair", "armchair") if c in depth)
+    note = (f"{deepest[:1].upper()}{deepest[1:]}; training shapes from {', '.join(train)}. "
             "python -m benchmarks.interior_study reproduces the table.")
     return tables().details(f"where the chairs-only model goes wrong: {len(rows)} categories",
                             sections().interiors([INTERIOR_TITLES[m] for m in models], rows, study["near"])

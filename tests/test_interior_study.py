@@ -48,7 +48,8 @@ def test_the_report_tables_the_study_and_rejects_a_file_that_is_not_one(tmp_path
     # depth, then IoU, deep-out, far-in, near-wrong: chairs-only before all
     assert [float(x) for x in row.replace("</td>", "").split("<td>")[1:]] == [
         0.56, 0.329, 0.5, 0.98, 0.4, 0.002, 0.01, 0.001, 0.03, 0.02]
-    assert "deepest inside point lies 0.068 from their surface (over 12 shapes of data/zoo)" in text
+    assert ("The training chairs' deepest inside point lies 0.068 from their surface (over 12 shapes); training "
+            "shapes from data/zoo.") in text
     # a third model recorded gets its column in each group, in the study's order (chairs only, + armchairs, all)
     study["models"]["armchairs"] = "c"
     study["errors"]["cabinet"]["armchairs"] = {"iou": 0.9, "deep_out": 0.05, "far_in": 0.0, "near_wrong": 0.025}
