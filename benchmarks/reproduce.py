@@ -39,7 +39,7 @@ from benchmarks.provenance import stored_path
 from benchmarks.report import read_plan
 from benchmarks.runner import RunConfig, run
 from data_gen.dataset import PRESETS as DATA_PRESETS
-from data_gen.dataset import build_dataset, wall_free_rooms
+from data_gen.dataset import ROOM_CATEGORY, build_dataset, wall_free_rooms
 from data_gen.files import dumps_json, remove_stale_temporaries, write_text_atomic
 from nkf.extraction import ExtractionConfig
 from nkf.train import TrainConfig, cpu_seconds, train_seconds, write_spec
@@ -97,11 +97,20 @@ def train_config(job: ModelJob, preset: Preset, paths: Paths, threads: int, init
     if job.tag == ABLATION and preset.ablation_steps:
         steps = preset.ablation_steps
     dataset = paths.nowalls if job.walls == "none" else paths.objects
+    if outside_dataset(job, preset):
+        dataset = zoo.dataset_of(job, paths.objects.parent)
     return TrainConfig(
         dataset=str(dataset), categories=job.categories, n_points=job.n_points, noise=job.noise,
         partial=job.partial, steps=steps, batch_shapes=preset.batch_shapes[job.model], init=str(init or ""),
         lr=preset.lr[job.model], l1_weight=spec.l1_weight if job.l1_weight is None else job.l1_weight,
         val_every=preset.val_every, checkpoint_every=min(50, preset.val_every), threads=threads)
+
+
+def outside_dataset(job: ModelJob, preset: Preset) -> bool:
+    """Whether ``job`` trains on a category the preset's dataset does not build (Table 6's armchairs): such a
+    job trains on its zoo dataset instead."""
+    built = (preset.data_config or DATA_PRESETS[preset.dataset]).categories
+    return bool(set(job.categories) - set(built) - {ROOM_CATEGORY})
 
 
 def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
@@ -118,7 +127,8 @@ def shipped_match(job: ModelJob, preset: Preset) -> Path | None:
 
 
 def zoo_data(job: ModelJob, paths: Paths, log: Log) -> None:
-    """Build (or finish) the zoo dataset ``job`` trains on, for ``--retrain``."""
+    """Build (or finish) the zoo dataset ``job`` trains on, for ``--retrain`` and for a job on a category the
+    preset's dataset does not build."""
     summary = zoo.build_data(job, paths.objects.parent)
     log(f"data {summary.out}: {summary.built} built, {summary.existing} present")
 
@@ -169,6 +179,8 @@ def ensure_model(job: ModelJob, preset: Preset, paths: Paths, threads: int, log:
     if final.is_file():
         return final
     init = ensure_model(base, preset, paths, threads, log, retrain, launcher) if base else None
+    if outside_dataset(job, preset):
+        zoo_data(job, paths, log)
     config = train_config(job, preset, paths, threads, init)
     log(f"train {folder.name} ({config.steps} steps{f' from {init}' if init else ''})")
     resumed = (folder / "last.pt").is_file()

@@ -88,6 +88,15 @@ def test_ablation_models_share_one_budget(tmp_path):
     assert train_config(ModelJob("nkf", categories=("chair",)), quick, paths, 1).steps == quick.steps["nkf"]
 
 
+def test_a_job_on_a_category_the_presets_data_lacks_trains_on_its_zoo_dataset(tmp_path):
+    full = PRESETS["full"]  # trains every model itself, on data/full: 13 categories, no armchairs
+    paths = Paths.of(full, tmp_path / "out", tmp_path / "data")
+    armchairs = ModelJob("nkf", categories=("chair", "armchair"))
+    assert Path(train_config(armchairs, full, paths, 1).dataset) == tmp_path / "data" / zoo.DATASET_ARMCHAIRS
+    assert Path(train_config(ModelJob("nkf", categories=("chair",)), full, paths, 1).dataset) == paths.objects
+    assert Path(train_config(ModelJob("nkf", categories=("room",)), full, paths, 1).dataset) == paths.objects
+
+
 def test_reproduce_all_tiny_then_resume_and_report(tmp_path, monkeypatch):
     paths = Paths.of(TINY, tmp_path / "out", tmp_path / "data")
     lines = []
@@ -134,7 +143,8 @@ def test_reproduce_all_tiny_then_resume_and_report(tmp_path, monkeypatch):
     only = Paths.of(TINY, tmp_path / "only", tmp_path / "data")
     lines = []
     plan = reproduce(("table6",), TINY, only, log=lines.append, trained_only=True)
-    assert plan["untrained"] == ["nkf,chair,noise=0,n=1000"] and not [x for x in lines if x.startswith("train ")]
+    assert plan["untrained"] == ["nkf,chair,noise=0,n=1000", "nkf,chair+armchair,noise=0,n=1000"]
+    assert not [x for x in lines if x.startswith("train ")]
     with sqlite3.connect(only.out / "results.sqlite") as con:
         assert {r[0] for r in con.execute("select distinct label from shown")} == {"nkf"}
     # a model trained here whose file is gone (a clone of a bundle): --trained-only keeps its rows' record
