@@ -10,7 +10,7 @@ Two measurements, recorded in :data:`STUDY` (committed; the report shows it unde
   of the box the shapes fill and how deep their insides reach: the share of inside volume points farther
   than :data:`NEAR` from the shape's surface samples, and the deepest such point.
 - ``errors``: per test category (its first ``--shapes`` test shapes), each Table 6 model the zoo holds
-  (:data:`MODELS`; the chairs-only and the all-category ones are required) on the same 1000-point inputs: the IoU of the sign of f on the shape's uniform volume points, and where the sign
+  (:data:`LABELS`; the chairs-only and the all-category ones are required) on the same 1000-point inputs: the IoU of the sign of f on the shape's uniform volume points, and where the sign
   is wrong: the share of inside points farther than :data:`NEAR` from every input point that f calls
   outside (``deep_out``), of outside points that far that it calls inside (``far_in``), and of points nearer
   the input that it gets wrong (``near_wrong``).
@@ -32,7 +32,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from benchmarks import zoo
-from benchmarks.experiments import ModelJob
+from benchmarks.experiments import PRESETS, ModelJob, experiments
 from benchmarks.methods import CHECKPOINTS, build
 from benchmarks.runner import list_cases
 from benchmarks.templating import fmt
@@ -44,11 +44,18 @@ from nkf.extraction import ExtractionConfig
 STUDY = CHECKPOINTS / "table6_interiors.json"
 NEAR = 0.03  # a volume point nearer than this to the surface (depth) or to an input point is "near"
 TRAIN_SHAPES = 12  # training shapes per category whose depth is measured
-# Table 6's models, in the order the report shows them, and how it names them
-MODELS = {"chairs": ModelJob("nkf", categories=("chair",)),
-          "armchairs": ModelJob("nkf", categories=("chair", "armchair")), "all": ModelJob("nkf")}
+# Table 6's models by the study's names (its entries' labels in benchmarks.experiments), in the order the
+# report shows them, and the titles it gives them
+LABELS = {"chairs": "nkf_chairs", "armchairs": "nkf_chairs_armchairs", "all": "nkf"}
 TITLES = {"chairs": "chairs only", "armchairs": "chairs + armchairs", "all": "all"}
 INPUT = InputSpec(n_points=1000)  # Table 6's input
+
+
+def table6_jobs() -> dict[str, ModelJob]:
+    """The model job of each of :data:`LABELS`, as Table 6 defines it."""
+    (table6,) = experiments(PRESETS["quick"], ("table6",))
+    jobs = {e.label: e.job for setting in table6.settings for e in setting.entries}
+    return {name: jobs[label] for name, label in LABELS.items()}
 
 
 def depth(dataset: Path, shapes: int = TRAIN_SHAPES) -> dict[str, dict[str, float]]:
@@ -129,8 +136,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.shapes < 1:
             raise ValueError(f"--shapes {args.shapes}: expected at least 1")
-        found = {name: zoo.checkpoint(job) for name, job in MODELS.items()}
-        missing = [MODELS[name].key for name in ("chairs", "all") if found[name] is None]
+        jobs = table6_jobs()
+        found = {name: zoo.checkpoint(job) for name, job in jobs.items()}
+        missing = [jobs[name].key for name in ("chairs", "all") if found[name] is None]
         if missing:
             raise FileNotFoundError(f"no zoo checkpoint for {', '.join(missing)} "
                                     f"(nkf-bench zoo train '{missing[0]}')")

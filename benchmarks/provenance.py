@@ -26,22 +26,23 @@ def git_commit() -> str:
         return "unknown"
 
 
-def shown_path(path: str | Path) -> str:
-    """``path`` as a page shows it: relative to the project's checkout when inside it, else as given."""
+def _in_checkout(path: str | Path) -> str | None:
+    """``path`` relative to the project's checkout, or None when it lies outside it."""
     try:
         return str(Path(path).resolve().relative_to(ROOT))
     except (ValueError, OSError):
-        return str(path)
+        return None
+
+
+def shown_path(path: str | Path) -> str:
+    """``path`` as a page shows it: relative to the project's checkout when inside it, else as given."""
+    return _in_checkout(path) or str(path)
 
 
 def stored_path(path: str | Path) -> str:
     """``path`` as plan.json records it: relative to the project's checkout when inside it, so that a clone at
     another path reads it, else absolute."""
-    resolved = Path(path).resolve()
-    try:
-        return str(resolved.relative_to(ROOT))
-    except ValueError:
-        return str(resolved)
+    return _in_checkout(path) or str(Path(path).resolve())
 
 
 def stored_file(recorded: str) -> Path:

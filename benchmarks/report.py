@@ -302,10 +302,9 @@ def interior_table(study: dict[str, Any]) -> Markup:
     depth, models = study["depth"], [m for m in INTERIOR_TITLES if m in study["models"]]
     rows = [{"category": c, "n": r["n"], "deep": depth.get(c, {}).get("deep"), "deepest": depth.get(c, {}).get("deepest"),
              "models": [r[m] for m in models]} for c, r in study["errors"].items()]
-    train = study["train"] if isinstance(study["train"], list) else [study["train"]]
     deepest = "; ".join(f"the training {c}s' deepest inside point lies {fmt(depth[c]['deepest'])} from their surface "
                         f"(over {depth[c]['n']} shapes)" for c in ("chair", "armchair") if c in depth)
-    note = (f"{deepest[:1].upper()}{deepest[1:]}; training shapes from {', '.join(train)}. "
+    note = (f"{deepest[:1].upper()}{deepest[1:]}; training shapes from {', '.join(study['train'])}. "
             "python -m benchmarks.interior_study reproduces the table.")
     return tables().details(f"where the chairs-only model goes wrong: {len(rows)} categories",
                             sections().interiors([INTERIOR_TITLES[m] for m in models], rows, study["near"])

@@ -38,7 +38,7 @@ def test_depth_finds_the_armchairs_deeper_inside_than_the_chairs(tmp_path):
 def test_the_report_tables_the_study_and_rejects_a_file_that_is_not_one(tmp_path):
     errors = {"iou": 0.5, "deep_out": 0.4, "far_in": 0.01, "near_wrong": 0.03}
     fine = {"iou": 0.98, "deep_out": 0.002, "far_in": 0.001, "near_wrong": 0.02}
-    study = {"near": NEAR, "train": "data/zoo", "test": "data/quick", "models": {"all": "b", "chairs": "a"},
+    study = {"near": NEAR, "train": ["data/zoo"], "test": "data/quick", "models": {"all": "b", "chairs": "a"},
              "depth": {"chair": {"inside": 0.03, "deep": 0.08, "deepest": 0.068, "n": 12},
                        "cabinet": {"inside": 0.13, "deep": 0.56, "deepest": 0.329, "n": 12}},
              "errors": {"cabinet": {"n": 3, "chairs": errors, "all": fine}}}
